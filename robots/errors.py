@@ -209,3 +209,50 @@ class SimulationFailed(CurlbotError, RuntimeError):
 
 
 __all__.append("SimulationFailed")
+
+
+class ResourceLimitExceeded(CurlbotError, ValueError):
+    """A request would need more time or memory than a stated bound allows.
+
+    Raised before the work starts wherever the cost can be estimated (a batch's memory, a
+    search's sample count, a plan's duration), so a careless argument fails in milliseconds
+    instead of exhausting the machine.
+
+    Attributes:
+        resource: What is bounded, e.g. ``"batch memory"`` or ``"plan duration"``.
+        value: The amount the request needs (in ``unit``).
+        limit: The bound (in ``unit``).
+        unit: Unit of ``value`` and ``limit``, e.g. ``"MB"`` or ``"s"``.
+        hint: How to raise the bound or reduce the request.
+    """
+
+    def __init__(
+        self, resource: str, value: float, limit: float, unit: str, hint: str = ""
+    ) -> None:
+        self.resource = resource
+        self.value = value
+        self.limit = limit
+        self.unit = unit
+        self.hint = hint
+        message = f"{resource} {value:.6g} {unit} exceeds the limit of {limit:.6g} {unit}"
+        if hint:
+            message += f"; {hint}"
+        super().__init__(message)
+
+
+class OutputError(CurlbotError, OSError):
+    """An output file cannot be written: its folder is missing or not writable, or it exists
+    and overwriting was not asked for.
+
+    Attributes:
+        path: The output path.
+        reason: Why it cannot be written.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot write {path!r}: {reason}")
+
+
+__all__ += ["ResourceLimitExceeded", "OutputError"]
