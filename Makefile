@@ -19,9 +19,11 @@ $(STAMP): pyproject.toml requirements.lock
 demo: $(STAMP)
 	$(VENV)/bin/curlbot demo --out $(OUT)
 
+# Each test fails after pytest-timeout's limit (pyproject.toml); the outer timeout bounds the
+# whole run even if a test hangs where no signal reaches Python (inside a C extension).
 test: $(STAMP)
 	$(VENV)/bin/lint-imports
-	$(PY) -m pytest
+	timeout -k 30 1800 $(PY) -m pytest
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py

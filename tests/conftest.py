@@ -1,10 +1,21 @@
-"""Shared fixtures: the demo is run once per session and its files reused by several tests."""
+"""Shared test set-up: a fixed hypothesis profile, and the demo run once per session.
+
+Hypothesis runs derandomised and without its example database by default (profile ``ci``), so
+every clone draws the same examples and a run takes the same time; ``HYPOTHESIS_PROFILE=explore``
+draws fresh random examples (and keeps a database) for local bug hunting.
+"""
 
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
+settings.register_profile("explore", deadline=None, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")

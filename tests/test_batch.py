@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _layouts import scatter
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -66,11 +67,7 @@ def test_batch_equals_per_throw_simulation_on_a_layout():
 def test_batch_equals_per_throw_with_sixteen_stones(seed):
     """Throws into 15 resting stones equal simulate_throw one by one."""
     rng = np.random.default_rng(seed)
-    layout = []
-    while len(layout) < 15:
-        p = np.array([rng.uniform(6.0, 9.9), rng.uniform(-0.65, 0.65)])
-        if all(np.hypot(*(p - q)) >= 2 * R for q in layout):
-            layout.append(p)
+    layout = scatter(rng, 15, (6.0, 9.9), 0.65, 2 * R)
     y0, speed, heading = random_throws(seed, 12)
     assert_same(simulate_batch(y0, speed, heading, layout), per_throw(y0, speed, heading, layout))
 
@@ -178,11 +175,7 @@ def test_batch_equals_per_throw_in_a_crowded_house():
     """Hard throws into 15 stones packed in the house, where struck stones run into other moving
     stones (moving-moving impacts, found by the quartic), equal simulate_throw one by one."""
     rng = np.random.default_rng(11)
-    layout = []
-    while len(layout) < 15:
-        p = np.array([rng.uniform(7.5, 9.9), rng.uniform(-0.6, 0.6)])
-        if all(np.hypot(*(p - q)) >= 2 * R for q in layout):
-            layout.append(p)
+    layout = scatter(rng, 15, (7.5, 9.9), 0.6, 2 * R)
     y0, speed, heading = random_throws(12, 40, y=(-0.3, 0.3), speed=(1.0, 1.6))
     batch = simulate_batch(y0, speed, heading, layout)
     assert_same(batch, per_throw(y0, speed, heading, layout))

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from _layouts import place_touching_any
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -29,21 +30,18 @@ def energy(v):
 
 def touching_cluster(rng, count, start=(8.6, 0.0)):
     """``count`` stones, each touching one placed before it (rejecting overlaps), and a thrower
-    (index 0) touching one of them and moving into it: a cluster impact at t = 0."""
+    (index 0) touching one of them and moving into it: a cluster impact at t = 0. Bounded: a
+    surrounded stone passes its turn to another (tests/_layouts.py)."""
 
-    def place(xy, base):
-        while True:
-            a = rng.uniform(-math.pi, math.pi)
-            q = base + 2 * R * np.array([math.cos(a), math.sin(a)])
-            fits = abs(q[1]) < 0.55 and 6.0 < q[0] < 9.8
-            if fits and all(np.hypot(*(q - o)) >= 2 * R for o in xy):
-                return q
+    def fits(q):
+        return abs(q[1]) < 0.55 and 6.0 < q[0] < 9.8
 
     xy = [np.array(start)]
-    while len(xy) < count:
-        xy.append(place(xy, xy[rng.integers(len(xy))]))
-    target = xy[rng.integers(len(xy))]
-    thrower = place(xy, target)
+    while len(xy) < count:  # one stone per pass: ends after count - 1 passes
+        q, _ = place_touching_any(rng, xy, R, fits, first=int(rng.integers(len(xy))))
+        xy.append(q)
+    thrower, k = place_touching_any(rng, xy, R, fits, first=int(rng.integers(len(xy))))
+    target = xy[k]
     normal = (target - thrower) / (2 * R)
     turn = rng.uniform(-1.2, 1.2)
     c, s = math.cos(turn), math.sin(turn)

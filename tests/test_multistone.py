@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from _layouts import scatter
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -32,13 +33,8 @@ def energy(v):
 
 
 def random_layout(rng, count, x_range=(5.0, 9.8), half=0.65):
-    """``count`` non-overlapping centres on the paper's sheet, by rejection."""
-    out = []
-    while len(out) < count:
-        p = np.array([rng.uniform(*x_range), rng.uniform(-half, half)])
-        if all(np.hypot(*(p - q)) >= 2 * R + 1e-6 for q in out):
-            out.append(p)
-    return np.array(out)
+    """``count`` non-overlapping centres on the paper's sheet, by bounded rejection."""
+    return scatter(rng, count, x_range, half, 2 * R + 1e-6)
 
 
 def dense_check(result, samples=4000):
