@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml requirements.lock
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/curlbot demo --out $(OUT)
+	$(VENV)/bin/curlbot demo --out $(OUT) --force
 
 # Each test fails after pytest-timeout's limit (pyproject.toml); the outer timeout bounds the
 # whole run even if a test hangs where no signal reaches Python (inside a C extension).

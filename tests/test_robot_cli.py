@@ -131,4 +131,5 @@ def test_unwritable_html_path_is_a_one_line_error(capsys, tmp_path):
     status, out, err = _run(capsys, "--json", "--html", str(tmp_path / "missing" / "robot.html"))
     assert status == 2
     assert out == ""
-    assert err.startswith("error: path = ") and err.count("\n") == 1
+    assert err.startswith("error: cannot write ") and err.count("\n") == 1
+    assert "does not exist" in err

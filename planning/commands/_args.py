@@ -31,3 +31,14 @@ def stone_xy_team(text: str) -> tuple[float, float, str]:
     if len(parts) != 3 or parts[2] not in ("own", "opp"):
         raise argparse.ArgumentTypeError(f"expected X,Y,TEAM with TEAM own or opp but got {text!r}")
     return real(parts[0]), real(parts[1]), parts[2]
+
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+"""File types a plot is written as (the first is appended to a name without a suffix)."""
+
+
+def add_force(p: argparse.ArgumentParser) -> None:
+    """``--force``: overwrite existing output files (otherwise they are refused before the work)."""
+    p.add_argument(
+        "--force", action="store_true", help="overwrite existing output files instead of refusing"
+    )

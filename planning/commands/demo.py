@@ -19,6 +19,9 @@ import time
 
 import numpy as np
 
+from planning.commands._args import add_force
+from planning.outputs import Outputs
+
 NAME = "demo"
 HELP = "search, plan and validate the best shot on an embedded layout; write a report"
 
@@ -32,6 +35,7 @@ DEFAULT_LAYOUT = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out", help="output folder (default: out)")
+    add_force(p)
 
 
 def _progress(step: int, message: str) -> None:
@@ -40,6 +44,22 @@ def _progress(step: int, message: str) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    with Outputs(force=args.force) as outputs:
+        out = outputs.folder(args.out)
+        files = {
+            "report": outputs.claim(out / "report.json", "report", (".json",)),
+            "sheet_plot": outputs.claim(out / "sheet.png", "sheet plot", (".png",)),
+            "drake_html": outputs.claim(out / "drake.html", "Drake replay", (".html",)),
+        }
+        from planning.commands import plan as plan_command
+
+        plan_paths = plan_command.claim_outputs(outputs, str(out), None, None)
+        report = _demo(outputs, files, plan_paths)
+        outputs.commit()
+    return report
+
+
+def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> dict:
     from planning.best import best_shot
     from planning.commands import plan as plan_command
     from planning.commands import validate as validate_command
@@ -48,8 +68,6 @@ def run(args: argparse.Namespace) -> dict:
     from sim.scoring import score
 
     wall = time.perf_counter()
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     layout_xy = np.array([(x, y) for x, y, _ in DEFAULT_LAYOUT])
     teams = ["own"] + [team for _, _, team in DEFAULT_LAYOUT]
 
@@ -59,26 +77,14 @@ def run(args: argparse.Namespace) -> dict:
     _progress(1, f"best throw scores {best.score:+d} ({best.evaluated} throws simulated)")
 
     _progress(2, "planning the whole-body throw")
-    planned = plan_command.run(
-        argparse.Namespace(
-            target=None,
-            y0=throw.y0,
-            speed=throw.speed,
-            heading=throw.heading,
-            out=str(out),
-            html=None,
-            plot=None,
-            solver="ipopt",
-        )
-    )
+    planned = plan_command.plan_and_write(throw, outputs, plan_paths)
 
     _progress(3, "executing the plan in Drake among the stones")
-    validated = validate_command.run(
-        argparse.Namespace(
-            plan_file=planned["plan_file"],
-            stone=[tuple(p) for p in layout_xy],
-            html=str(out / "drake.html"),
-        )
+    validated = validate_command.validate_and_write(
+        outputs.stage(plan_paths.plan_file),
+        [tuple(p) for p in layout_xy],
+        outputs,
+        files["drake_html"],
     )
     drake_score = score(
         np.asarray(validated["final_drake"]), np.asarray(validated["in_play_drake"]), teams
@@ -87,8 +93,8 @@ def run(args: argparse.Namespace) -> dict:
     _progress(4, "drawing the sheet and writing the report")
     result = simulate_throw(throw, layout_xy)
     samples = result.sample(np.linspace(0.0, float(result.rest_time_s), 400))
-    sheet_png = plot_shot(
-        str(out / "sheet.png"),
+    plot_shot(
+        str(outputs.stage(files["sheet_plot"])),
         result.final_xy,
         result.in_play,
         teams=teams,
@@ -134,16 +140,16 @@ def run(args: argparse.Namespace) -> dict:
         },
         "drake_score": drake_score,
         "files": {
-            "report": str(out / "report.json"),
+            "report": str(files["report"]),
             "plan_file": planned["plan_file"],
             "plan_html": planned["html"],
             "plan_plot": planned["plot"],
             "drake_html": validated["html"],
-            "sheet_plot": sheet_png,
+            "sheet_plot": str(files["sheet_plot"]),
         },
         "wall_time_s": time.perf_counter() - wall,
     }
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    outputs.stage(files["report"]).write_text(json.dumps(report, indent=2) + "\n")
     return report
 
 

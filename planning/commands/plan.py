@@ -14,10 +14,12 @@ import argparse
 import pathlib
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
 
-from planning.commands._args import real
+from planning.commands._args import PLOT_SUFFIXES, add_force, real
+from planning.outputs import Outputs
 
 NAME = "plan"
 HELP = "aim at a target (or take the throw as given) and plan the whole-body throw"
@@ -52,6 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="ipopt",
         help="NLP solver of the push optimisation (default ipopt)",
     )
+    add_force(p)
 
 
 def _progress(message: str) -> None:
@@ -76,13 +79,31 @@ def _throw(args: argparse.Namespace):
     return Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading)
 
 
-def _outputs(args: argparse.Namespace) -> tuple[str | None, str | None, str | None]:
-    plan_file = html = plot = None
-    if args.out:
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        plan_file, html, plot = (str(out / name) for name in ("plan.npz", "plan.html", "plan.png"))
-    return plan_file, args.html or html, args.plot or plot
+class PlanOutputs(NamedTuple):
+    """Final paths of the files ``plan`` writes (None: not written)."""
+
+    plan_file: pathlib.Path | None
+    html: pathlib.Path | None
+    plot: pathlib.Path | None
+
+
+def claim_outputs(
+    outputs: Outputs, out: str | None, html: str | None, plot: str | None
+) -> PlanOutputs:
+    """Claim the plan file, animation and plot of ``--out DIR`` / ``--html`` / ``--plot``."""
+    plan_file = html_path = plot_path = None
+    if out:
+        folder = outputs.folder(out)
+        plan_file = outputs.claim(folder / "plan.npz", "plan file", (".npz",))
+        html_path = folder / "plan.html"
+        plot_path = folder / "plan.png"
+    html_path = html or html_path
+    plot_path = plot or plot_path
+    return PlanOutputs(
+        plan_file,
+        None if html_path is None else outputs.claim(html_path, "animation", (".html",)),
+        None if plot_path is None else outputs.claim(plot_path, "plot", PLOT_SUFFIXES),
+    )
 
 
 def _state(x: float, y: float, heading: float, speed: float) -> dict[str, float]:
@@ -90,20 +111,30 @@ def _state(x: float, y: float, heading: float, speed: float) -> dict[str, float]
 
 
 def run(args: argparse.Namespace) -> dict:
-    wall = time.perf_counter()
     throw = _throw(args)
-    plan_path, html_path, plot_path = _outputs(args)
-    for path in (html_path, plot_path):
-        if path is not None and not pathlib.Path(path).resolve().parent.is_dir():
-            raise ValueError(f"cannot write {path!r}: its directory does not exist")
+    with Outputs(force=args.force) as outputs:
+        paths = claim_outputs(outputs, args.out, args.html, args.plot)
+        result = plan_and_write(throw, outputs, paths, solver=args.solver, target=args.target)
+        outputs.commit()
+    return result
 
+
+def plan_and_write(
+    throw,
+    outputs: Outputs,
+    paths: PlanOutputs,
+    solver: str = "ipopt",
+    target: tuple[float, float] | None = None,
+) -> dict:
+    """Plan ``throw``, check it, and stage the claimed files in ``outputs`` (not committed)."""
+    wall = time.perf_counter()
     from planning.approach import approach_segment
     from planning.optimize import OptimizerOptions
     from planning.plan import plan_throw
     from sim.model import glide_end
 
-    _progress(f"planning the push with {args.solver} (the first plan builds the optimiser)")
-    plan = plan_throw(throw, options=OptimizerOptions(solver=args.solver))
+    _progress(f"planning the push with {solver} (the first plan builds the optimiser)")
+    plan = plan_throw(throw, options=OptimizerOptions(solver=solver))
     _progress(
         f"solved in {plan.solver.iterations} iterations, {plan.solver.solve_time_s:.3f} s; "
         "checking densely with Pinocchio"
@@ -119,7 +150,7 @@ def run(args: argparse.Namespace) -> dict:
     spec_v_max = series.wheel_speed_limit_m_s
     result = {
         "throw": {**_state(throw.x0, throw.y0, throw.heading, throw.speed), **throw.as_dict()},
-        "target": None if args.target is None else list(args.target),
+        "target": None if target is None else list(target),
         "start_state": plan.start_state.as_dict(),
         "throw_state": plan.throw_state.as_dict(),
         "release": _state(rel.x_m, rel.y_m, rel.heading_rad, rel.speed_m_s),
@@ -142,23 +173,25 @@ def run(args: argparse.Namespace) -> dict:
         "html": None,
         "plot": None,
     }
-    if plan_path is not None:
-        _progress(f"writing the plan file {plan_path}")
-        result["plan_file"] = plan.save(plan_path)
-    if plot_path is not None:
-        _progress(f"drawing {plot_path}")
-        result["plot"] = _plot(plot_path, plan, approach, series, throw, args.target)
-    if html_path is not None:
-        _progress(f"writing the meshcat animation {html_path} (about 20 MB)")
+    if paths.plan_file is not None:
+        _progress(f"writing the plan file {paths.plan_file}")
+        plan.save(outputs.stage(paths.plan_file))
+        result["plan_file"] = str(paths.plan_file)
+    if paths.plot is not None:
+        _progress(f"drawing {paths.plot}")
+        _plot(outputs.stage(paths.plot), plan, approach, series, throw, target)
+        result["plot"] = str(paths.plot)
+    if paths.html is not None:
+        _progress(f"writing the meshcat animation {paths.html} (about 20 MB)")
         from sim.view_plan import export_plan_html
 
         anim = export_plan_html(
-            html_path,
+            outputs.stage(paths.html),
             plan.trajectory,
             approach_t_s=approach.t - approach.duration_s,
             approach_arm_q=approach.q,
         )
-        result["html"] = str(anim.path)
+        result["html"] = str(paths.html)
         result["html_frames"] = anim.frames
     result["wall_time_s"] = time.perf_counter() - wall
     return result

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import pathlib
 
 import numpy as np
 
-from planning.commands._args import stone_xy
+from planning.commands._args import add_force, stone_xy
+from planning.outputs import Outputs
 
 NAME = "robot"
 HELP = "describe the robot model (masses, wheels, grasp) and optionally write its meshcat scene"
@@ -26,9 +28,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="X,Y",
         help="a resting stone at (X, Y) [m] in the HTML scene; repeatable",
     )
+    add_force(p)
 
 
 def run(args: argparse.Namespace) -> dict:
+    with Outputs(force=args.force) as outputs:
+        html = None if args.html is None else outputs.claim(args.html, "scene", (".html",))
+        result = _describe(args, outputs, html)
+        outputs.commit()
+    return result
+
+
+def _describe(args: argparse.Namespace, outputs: Outputs, html: pathlib.Path | None) -> dict:
     import pinocchio as pin
 
     from robots.ik import grasp_configuration
@@ -71,11 +82,12 @@ def run(args: argparse.Namespace) -> dict:
         "nq": int(model.nq),
         "nv": int(model.nv),
     }
-    if args.html:
+    if html is not None:
         from sim.view_meshcat import export_robot_scene_html
 
-        path = export_robot_scene_html(args.html, args.stone, arm_angles_rad=grasp.arm_angles_rad)
-        out["html"] = str(path)
+        angles = grasp.arm_angles_rad
+        export_robot_scene_html(outputs.stage(html), args.stone, arm_angles_rad=angles)
+        out["html"] = str(html)
     return out
 
 

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import pathlib
 
 import numpy as np
 
-from planning.commands._args import real, stone_xy
+from planning.commands._args import PLOT_SUFFIXES, add_force, real, stone_xy
+from planning.outputs import Outputs
 from sim.inverse import check_in_play
 from sim.params import PAPER_SHEET, PAPER_STONE
 from sim.throw import Throw
@@ -28,9 +30,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="a resting stone at (X, Y) [m]; repeatable",
     )
     p.add_argument("--plot", metavar="FILE.png", help="draw the sheet, paths and rest positions")
+    add_force(p)
 
 
 def run(args: argparse.Namespace) -> dict:
+    with Outputs(force=args.force) as outputs:
+        plot = None if args.plot is None else outputs.claim(args.plot, "plot", PLOT_SUFFIXES)
+        result = _shot(args, outputs, plot)
+        outputs.commit()
+    return result
+
+
+def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None) -> dict:
     from sim.multistone import simulate_throw
 
     throw = Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading)
@@ -44,7 +55,7 @@ def run(args: argparse.Namespace) -> dict:
         "collisions": len(result.events),
         "rest_time_s": float(result.rest_time_s),
     }
-    if args.plot:
+    if plot is not None:
         from sim.plot import plot_shot
 
         times = np.linspace(0.0, float(result.rest_time_s), 400)
@@ -54,8 +65,8 @@ def run(args: argparse.Namespace) -> dict:
             f"y0 = {throw.y0:.3f} m, U0 = {throw.speed:.3f} m/s, "
             f"phi0 = {throw.heading:.4f} rad, {len(result.events)} collision(s)"
         )
-        out["plot"] = plot_shot(
-            args.plot,
+        plot_shot(
+            str(outputs.stage(plot)),
             result.final_xy,
             result.in_play,
             teams=["own"] + ["opp"] * len(layout),
@@ -63,6 +74,7 @@ def run(args: argparse.Namespace) -> dict:
             starts_xy=starts,
             title=title,
         )
+        out["plot"] = str(plot)
     return out
 
 

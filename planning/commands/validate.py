@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import pathlib
 
-from planning.commands._args import stone_xy
+from planning.commands._args import add_force, stone_xy
+from planning.outputs import Outputs
 
 NAME = "validate"
 HELP = "run a plan file in Drake (push, release, glide, collisions) and compare with the model"
@@ -23,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--html", metavar="FILE.html", help="write Drake's meshcat replay of the throw to FILE"
     )
+    add_force(p)
 
 
 def _parameters(meta: dict) -> dict:
@@ -46,17 +49,29 @@ def _parameters(meta: dict) -> dict:
 
 
 def run(args: argparse.Namespace) -> dict:
+    with Outputs(force=args.force) as outputs:
+        html = None if args.html is None else outputs.claim(args.html, "replay", (".html",))
+        result = validate_and_write(args.plan_file, args.stone, outputs, html)
+        outputs.commit()
+    return result
+
+
+def validate_and_write(
+    plan_file, stones, outputs: Outputs, html: pathlib.Path | None = None
+) -> dict:
+    """Run the plan file in Drake among ``stones``; stage the claimed replay ``html``."""
     from planning.plan_file import load_plan_file
     from sim.drake_validate import validate
 
-    plan = load_plan_file(args.plan_file)
+    plan = load_plan_file(plan_file)
     parameters = _parameters(plan.meta)
-    report = validate(plan.trajectory, args.stone, meshes=bool(args.html), **parameters)
+    report = validate(plan.trajectory, stones, meshes=html is not None, **parameters)
     out = report.as_dict()
-    if args.html:
+    if html is not None:
         from sim.drake_replay import write_replay_html
 
-        out["html"] = write_replay_html(report, args.html, **parameters)
+        write_replay_html(report, outputs.stage(html), **parameters)
+        out["html"] = str(html)
     return out
 
 
