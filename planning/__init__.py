@@ -8,6 +8,7 @@ start-up) does not pay for CasADi, Pinocchio or Drake until they are needed.
 from __future__ import annotations
 
 from robots._lazy import lazy_exports
+from robots._version import __version__ as __version__
 
 _EXPORTS = {
     "planning.states": (

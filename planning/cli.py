@@ -22,6 +22,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from robots._version import __version__
 from robots.errors import CurlbotError
 
 __all__ = ["main", "COMMANDS"]
@@ -69,6 +70,7 @@ def _format_default(result: dict[str, Any]) -> str:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``curlbot`` with every available sub-command."""
     parser = _ArgumentParser(prog="curlbot", description="Plan, simulate and check curling throws.")
+    parser.add_argument("--version", action="version", version=f"curlbot {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_ArgumentParser)
     sub.required = True
     for name, module in _load_commands().items():

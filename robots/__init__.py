@@ -8,6 +8,7 @@ without paying for the model stack.
 from __future__ import annotations
 
 from robots._lazy import lazy_exports
+from robots._version import __version__ as __version__
 
 _EXPORTS = {
     "robots.params": ("RobotSpec", "StonePayload", "PAPER_ROBOT", "WHEEL_NAMES"),

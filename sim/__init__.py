@@ -5,6 +5,7 @@ Heavy engines (Drake, meshcat, matplotlib) are imported inside the functions tha
 ``import sim`` stays fast.
 """
 
+from robots._version import __version__ as __version__
 from sim.batch import BatchResult, simulate_batch
 from sim.inverse import HitSolution, aim_draw, aim_hit
 from sim.model import (
