@@ -148,7 +148,7 @@ class ThrowPlan:
         }
 
     def save(self, path: str | os.PathLike) -> str:
-        """Write the plan file (DESIGN.md section 8) and return its path."""
+        """Write the plan file (docs/design.md, section 8) and return its path."""
         return save_plan_file(path, self.trajectory, self.meta())
 
 

@@ -41,7 +41,7 @@ class RobotSpec:
         track_width_m: Transverse wheel track w_mobile (left to right wheel centre) in [m].
         max_wheel_speed_m_s: Maximum platform (wheel) speed v_mobile_max in [m/s].
         traction_limit_n: F_m_h, read as the total horizontal force the four wheels can
-            transmit to the ice, in [N] (DESIGN.md section 3).
+            transmit to the ice, in [N] (docs/design.md, section 4).
         handle_distance_m: l_b-h, horizontal distance from the platform centre to the stone
             centre while the stone is held, in [m].
         handle_height_m: Height of the grasped handle point above the ice in [m] (assumption,

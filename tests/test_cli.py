@@ -1,4 +1,4 @@
-"""The CLI contract (DESIGN.md section 8): --json prints one object; bad input prints one line
+"""The CLI contract (docs/design.md, section 8): --json prints one object; bad input prints one line
 ``error: ...`` on stderr and exits non-zero, without a traceback."""
 
 from __future__ import annotations

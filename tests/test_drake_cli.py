@@ -1,4 +1,4 @@
-"""``curlbot validate`` follows the CLI contract (DESIGN.md section 8)."""
+"""``curlbot validate`` follows the CLI contract (docs/design.md, section 8)."""
 
 from __future__ import annotations
 

@@ -99,7 +99,7 @@ def test_robot_tracks_within_the_traction_limit(name, request):
 
 
 def test_report_has_the_cli_fields(planned_draw):
-    """``as_dict`` carries the fields of ``curlbot validate --json`` (DESIGN.md section 8)."""
+    """``as_dict`` carries the fields of ``curlbot validate --json`` (docs/design.md, section 8)."""
     d = planned_draw.as_dict()
     assert set(d) >= {
         "release",

@@ -13,7 +13,7 @@ from sim.throw import Throw
 
 
 def test_paper_presets_are_table_one():
-    """The paper presets carry Table I's figures and DESIGN.md's stone mass."""
+    """The paper presets carry Table I's figures and the stone mass chosen in docs/design.md."""
     assert (PAPER_SHEET.length_m, PAPER_SHEET.width_m) == (10.0, 1.6)
     assert (PAPER_SHEET.start_line_m, PAPER_SHEET.throw_line_m) == (0.6, 3.3)
     assert (PAPER_SHEET.house_center_m, PAPER_SHEET.house_radius_m) == (9.4, 0.6)
