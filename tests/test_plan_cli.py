@@ -1,5 +1,6 @@
-"""Tests of ``curlbot plan`` (docs/design.md, section 8): the JSON fields, the files ``--out`` writes,
-the limits and release of the plan it prints, and the one-line error of an infeasible throw."""
+"""Tests of ``curlbot plan`` (docs/design.md, section 8): the JSON fields, the files ``--out``
+writes, the limits and release of the plan it prints, and the one-line error of an infeasible
+throw."""
 
 from __future__ import annotations
 

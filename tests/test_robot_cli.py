@@ -55,7 +55,8 @@ def _urdf_mass(path: Path) -> float:
 
 
 def test_json_is_one_object_with_the_required_fields(capsys):
-    """`curlbot robot --json` prints exactly one JSON object with the fields of docs/design.md §8."""
+    """`curlbot robot --json` prints exactly one JSON object with the fields of docs/design.md
+    section 8."""
     status, out, _ = _run(capsys, "--json")
     assert status == 0
     data = json.loads(out)
