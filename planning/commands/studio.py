@@ -8,7 +8,7 @@ import sys
 from planning.commands._args import real, stone_xy_team
 
 NAME = "studio"
-HELP = "interactive studio in the browser: sliders y0, U0, phi0 (localhost only)"
+HELP = "interactive studio in the browser: sliders y0, U0, phi0 (localhost only, behind a check)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,12 +31,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from planning.studio import DEFAULT_LAYOUT, Studio
 
-    studio = Studio(args.stone if args.stone is not None else DEFAULT_LAYOUT)
-    sys.stderr.write(f"curlbot studio at {studio.url} (Ctrl-C to stop)\n")
-    sys.stderr.flush()
-    try:
-        studio.run(duration_s=args.duration)
-    except KeyboardInterrupt:
-        pass
-    state = studio.state()
-    return {"url": studio.url, "throw": state.throw.as_dict(), "score": state.score}
+    with Studio(args.stone if args.stone is not None else DEFAULT_LAYOUT) as studio:
+        sys.stderr.write(
+            f"curlbot studio at {studio.url} (Ctrl-C to stop; the address holds a secret: "
+            "share it only with those who may drive the studio)\n"
+        )
+        sys.stderr.flush()
+        try:
+            studio.run(duration_s=args.duration)
+        except KeyboardInterrupt:
+            pass
+        state = studio.state()
+        return {"url": studio.url, "throw": state.throw.as_dict(), "score": state.score}
