@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from planning.studio import BEST_BUTTON, SLIDERS, Studio
+from planning.studio import BEST_BUTTON, SLIDERS, VALIDATE_BUTTON, Studio
+from robots.errors import InvalidParameter
 from sim import score, simulate_throw
 from sim.throw import Throw
 
@@ -14,12 +17,13 @@ LAYOUT = ((9.4, 0.0, "opp"),)
 
 @pytest.fixture(scope="module")
 def studio():
-    return Studio(LAYOUT)
+    with Studio(LAYOUT) as s:
+        yield s
 
 
 def test_studio_listens_on_localhost_only(studio):
-    """The page is served from localhost."""
-    assert studio.url.startswith("http://localhost:")
+    """The page is served from localhost (the loopback address of its checking front)."""
+    assert studio.url.startswith("http://127.0.0.1:")
 
 
 def test_sliders_drive_the_simulation(studio):
@@ -61,7 +65,6 @@ def test_validate_button_runs_drake_on_the_current_throw(studio):
     """The validation button plans the current throw and runs it in Drake: the state then holds
     Drake's rest positions, within 2 cm of the exact model for this plain draw (the issue's
     bound for draws), until the throw changes."""
-    from planning.studio import VALIDATE_BUTTON
     from sim import aim_draw
 
     draw = aim_draw(9.0, 0.3, y0=0.1)
@@ -71,3 +74,38 @@ def test_validate_button_runs_drake_on_the_current_throw(studio):
     assert state.drake_final_xy is not None
     assert np.linalg.norm(state.drake_final_xy - state.final_xy, axis=1).max() < 0.02
     assert studio.set_throw(0.0, 1.0, 0.0).drake_final_xy is None
+
+
+def test_nan_slider_is_an_error_in_the_status_not_an_exception():
+    """A slider set to NaN through meshcat is refused in the status on the next poll (the throw
+    and the slider keep their last value), and the validation button then gets that throw."""
+    validated = []
+
+    def validate(throw, layout):
+        validated.append(throw)
+        return "ok", None
+
+    with Studio(LAYOUT, validate=validate) as s:
+        before = s.set_throw(0.1, 1.2, 0.0).throw
+        s.meshcat.SetSliderValue(SLIDERS[1], math.nan)
+        state = s.poll()
+        assert state.throw == before
+        assert "U0 [m/s] = nan is invalid" in state.message
+        assert s.meshcat.GetSliderValue(SLIDERS[1]) == pytest.approx(1.2)
+        state = s.press(VALIDATE_BUTTON)
+    assert validated == [before]
+    assert state.message == "ok"
+
+
+def test_out_of_range_throw_is_clamped_and_the_status_says_so(studio):
+    """``set_throw`` with U0 = 1e200 simulates U0 = 2.7 m/s, the top of its slider."""
+    state = studio.set_throw(0.0, 1e200, -1.0)
+    assert (state.throw.speed, state.throw.heading) == (2.7, -0.25)
+    assert "U0 [m/s] = 1e+200 clamped to 2.7" in state.message
+    assert "phi0 [rad] = -1 clamped to -0.25" in state.message
+
+
+def test_nan_throw_is_refused(studio):
+    """``set_throw`` (the Python API) raises for a NaN, naming the slider."""
+    with pytest.raises(InvalidParameter, match=r"U0 \[m/s\] = nan"):
+        studio.set_throw(0.0, math.nan, 0.0)
