@@ -22,6 +22,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from planning.commands._progress import quiet
 from robots._version import __version__
 from robots.errors import CurlbotError
 
@@ -29,6 +30,24 @@ __all__ = ["main", "COMMANDS"]
 
 COMMANDS = ("shot", "aim", "plan", "validate", "robot", "best", "demo", "studio")
 """Sub-command modules, in the order ``curlbot --help`` lists them."""
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help that shows each option's default, unless the text already names it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if (
+            "default" in text
+            or default is None
+            or default is False  # a flag (0 and 0.0 are shown)
+            or default == []
+            or default == argparse.SUPPRESS
+            or not action.option_strings
+        ):
+            return text
+        return f"{text} (default: %(default)s)"
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -74,8 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_ArgumentParser)
     sub.required = True
     for name, module in _load_commands().items():
-        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        p = sub.add_parser(
+            name, help=module.HELP, description=module.HELP, formatter_class=_HelpFormatter
+        )
         p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
@@ -87,7 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     module = args._module
     try:
-        result = _json_safe(module.run(args))
+        with quiet(args.quiet):
+            result = _json_safe(module.run(args))
     except CurlbotError as e:
         sys.stderr.write(f"error: {e}\n")
         return 2

@@ -255,4 +255,9 @@ class OutputError(CurlbotError, OSError):
         super().__init__(f"cannot write {path!r}: {reason}")
 
 
-__all__ += ["ResourceLimitExceeded", "OutputError"]
+class UsageError(CurlbotError, ValueError):
+    """A command-line request that contradicts itself or asks for something impossible, said in
+    the user's terms (options and their values, stones numbered as given)."""
+
+
+__all__ += ["ResourceLimitExceeded", "OutputError", "UsageError"]

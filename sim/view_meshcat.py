@@ -8,6 +8,7 @@ model are imported inside the functions, so ``import sim`` stays fast.
 from __future__ import annotations
 
 import contextlib
+import io
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -168,6 +169,7 @@ def open_robot_scene(
     sheet: Sheet = PAPER_SHEET,
     stone: Stone = PAPER_STONE,
     camera_position_m: Sequence[float] = (-1.2, -1.2, 1.0),
+    announce: bool = True,
 ) -> RobotScene:
     """Start meshcat and draw the sheet, the stones at ``stones_xy`` and the robot.
 
@@ -178,6 +180,8 @@ def open_robot_scene(
         sheet: The sheet to draw.
         stone: Stone size and mass (the robot holds one, its payload).
         camera_position_m: Camera position in S [m]; the camera looks at the origin of S.
+        announce: Print meshcat's URL on stderr (a live scene); exports that close the server
+            before returning pass False, so nobody is sent to a URL where nothing listens.
     """
     import meshcat
     from pinocchio.visualize import MeshcatVisualizer
@@ -190,8 +194,8 @@ def open_robot_scene(
     robot = build_robot_model(payload=StonePayload(stone.mass_kg, stone.radius_m, _STONE_HEIGHT_M))
     if arm_angles_rad is None:
         arm_angles_rad = grasp_configuration(robot).arm_angles_rad
-    with contextlib.redirect_stdout(sys.stderr):  # meshcat prints its URL
-        viewer = meshcat.Visualizer()
+    with contextlib.redirect_stdout(sys.stderr if announce else io.StringIO()):
+        viewer = meshcat.Visualizer()  # prints its URL
     scene = None
     try:
         viewer["/Grid"].set_property("visible", False)
@@ -232,6 +236,6 @@ def export_robot_scene_html(
     out = Path(path)
     if not out.parent.is_dir():
         raise InvalidParameter("path", str(path), "a file in an existing directory")
-    with open_robot_scene(stones_xy, **scene_options) as scene:
+    with open_robot_scene(stones_xy, announce=False, **scene_options) as scene:
         out.write_text(scene.static_html(), encoding="utf-8")
     return out

@@ -166,6 +166,7 @@ def export_plan_html(
 
     with open_robot_scene(
         stones_xy,
+        announce=False,
         base_pose=trajectory.base_pose[0],
         arm_angles_rad=trajectory.arm_q[0] if approach_q is None else approach_q[0],
         sheet=sheet,

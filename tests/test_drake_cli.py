@@ -21,7 +21,7 @@ def plan_file(tmp_path_factory):
 def test_validate_json_has_the_contract_fields(plan_file, capsys):
     """``validate --json`` prints one object with the release errors, the three sets of rest
     positions (thrown stone first, then the --stone stones) and the largest gap."""
-    code = main(["validate", plan_file, "--stone", "8.0,0.5", "--json"])
+    code = main(["validate", plan_file, "--stone", "8.0,0.5", "--json", "--quiet"])
     out = capsys.readouterr()
     assert code == 0 and out.err == ""
     result = json.loads(out.out)
@@ -41,17 +41,20 @@ def test_validate_missing_plan_is_one_error_line(capsys, tmp_path):
 
 
 def test_validate_overlapping_stones_is_one_error_line(plan_file, capsys):
-    """Two --stone stones closer than two radii are refused with one error line."""
+    """Two --stone stones closer than two radii are refused with one error line, before the
+    Drake run, naming them as given (from 1) with their positions."""
     code = main(["validate", plan_file, "--stone", "9.0,0.0", "--stone", "9.1,0.0", "--json"])
     out = capsys.readouterr()
     assert code == 2 and out.out == ""
-    assert out.err.startswith("error: stones 1 and 2 overlap") and out.err.count("\n") == 1
+    assert out.err.startswith("error: --stone 1 (9, 0) and --stone 2 (9.1, 0) overlap")
+    assert out.err.count("\n") == 1
 
 
 def test_validate_html_writes_the_replay(plan_file, capsys, tmp_path):
-    """``--html FILE`` writes the standalone replay and names it in the JSON, stderr silent."""
+    """``--html FILE`` writes the standalone replay and names it in the JSON; with --quiet
+    stderr stays silent."""
     target = tmp_path / "replay.html"
-    code = main(["validate", plan_file, "--html", str(target), "--json"])
+    code = main(["validate", plan_file, "--html", str(target), "--json", "--quiet"])
     out = capsys.readouterr()
     assert code == 0 and out.err == ""
     assert json.loads(out.out)["html"] == str(target)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from planning.commands._args import real, stone_xy
+from planning.commands._args import add_stones, check_stones, real
+from robots.errors import UsageError
 from sim.inverse import aim_draw, aim_hit
 
 NAME = "aim"
@@ -25,14 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--struck-travel", type=real, metavar="D", help="how far the struck stone should travel [m]"
     )
-    p.add_argument(
-        "--stone",
-        action="append",
-        type=stone_xy,
-        default=[],
-        metavar="X,Y",
-        help="another stone whose path must stay clear (hits); repeatable",
-    )
+    add_stones(p, "another stone whose path must stay clear (hits)")
     p.add_argument(
         "--branch",
         choices=("auto", "paper", "other"),
@@ -43,13 +37,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> dict:
     if (args.target is None) == (args.hit is None):
-        raise ValueError("give exactly one of --target X Y or --hit X2 Y2")
+        raise UsageError("give exactly one of --target X Y or --hit X2 Y2")
+    check_stones(args.stone)
     if args.target is not None:
         return aim_draw(args.target[0], args.target[1], args.y0).as_dict()
     if args.thrown_goal is None or args.struck_travel is None:
-        raise ValueError("--hit needs --thrown-goal X1 Y1 and --struck-travel D")
+        raise UsageError("--hit needs --thrown-goal X1 Y1 and --struck-travel D")
+    others = [(s.x, s.y) for s in args.stone]
     hit = aim_hit(
-        args.hit, args.thrown_goal, args.struck_travel, others_xy=args.stone, solution=args.branch
+        args.hit, args.thrown_goal, args.struck_travel, others_xy=others, solution=args.branch
     )
     return {**hit.throw.as_dict(), "branch": hit.branch, "contact": list(hit.contact)}
 

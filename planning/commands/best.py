@@ -5,21 +5,15 @@ from __future__ import annotations
 import argparse
 
 from planning.best import SearchOptions, best_shot
-from planning.commands._args import real, stone_xy_team
+from planning.commands._args import add_stones, check_stones, real
+from planning.commands._progress import progress
 
 NAME = "best"
 HELP = "find the throw that scores most against a layout (TEAM own or opp)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--stone",
-        action="append",
-        type=stone_xy_team,
-        default=[],
-        metavar="X,Y,TEAM",
-        help="a resting stone at (X, Y) [m] of team own/opp; repeatable",
-    )
+    add_stones(p, "a resting stone")
     p.add_argument(
         "--speed-noise",
         type=real,
@@ -50,7 +44,11 @@ def run(args: argparse.Namespace) -> dict:
         samples=args.samples,
         seed=args.seed,
     )
+    check_stones(args.stone)
+    noise = " under execution noise" if options.noisy else ""
+    progress("best", f"searching the best throw against {len(args.stone)} stone(s){noise}")
     best = best_shot(args.stone, options=options, robot=None if args.any_throw else "paper")
+    progress("best", f"{best.evaluated} throws simulated")
     return {
         "throw": best.throw.as_dict(),
         "score": best.score,

@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
-import sys
 import time
 
 import numpy as np
 
 from planning.commands._args import add_force
+from planning.commands._progress import progress
 from planning.outputs import Outputs
 
 NAME = "demo"
@@ -39,8 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _progress(step: int, message: str) -> None:
-    sys.stderr.write(f"[demo {step}/4] {message}\n")
-    sys.stderr.flush()
+    progress(f"demo {step}/4", message)
 
 
 def run(args: argparse.Namespace) -> dict:

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import sys
 import time
 from typing import NamedTuple
 
 import numpy as np
 
 from planning.commands._args import PLOT_SUFFIXES, add_force, real
+from planning.commands._progress import progress
 from planning.outputs import Outputs
+from robots.errors import UsageError
 
 NAME = "plan"
 HELP = "aim at a target (or take the throw as given) and plan the whole-body throw"
@@ -46,6 +47,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="write DIR/plan.npz, DIR/plan.html and DIR/plan.png (DIR is created)",
     )
+    p.add_argument(
+        "--no-html",
+        action="store_true",
+        help="with --out, skip DIR/plan.html (a ~20 MB page that takes seconds to write)",
+    )
     p.add_argument("--html", metavar="FILE.html", help="write the meshcat animation")
     p.add_argument("--plot", metavar="FILE.png", help="write the plot of the plan")
     p.add_argument(
@@ -58,8 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _progress(message: str) -> None:
-    sys.stderr.write(f"[plan] {message}\n")
-    sys.stderr.flush()
+    progress("plan", message)
 
 
 def _throw(args: argparse.Namespace):
@@ -68,12 +73,12 @@ def _throw(args: argparse.Namespace):
 
     given = args.speed is not None or args.heading is not None
     if (args.target is None) == (not given):
-        raise ValueError("give exactly one of --target X Y or --y0 Y --speed U --heading PHI")
+        raise UsageError("give exactly one of --target X Y or --y0 Y --speed U --heading PHI")
     if args.target is not None:
         _progress(f"aiming a draw to ({args.target[0]:g}, {args.target[1]:g}) m (eq 20)")
         return aim_draw(args.target[0], args.target[1], 0.0 if args.y0 is None else args.y0)
     if args.y0 is None or args.speed is None or args.heading is None:
-        raise ValueError("a given throw needs all of --y0 Y --speed U --heading PHI")
+        raise UsageError("a given throw needs all of --y0 Y --speed U --heading PHI")
     from sim.params import PAPER_SHEET
 
     return Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading)
@@ -88,14 +93,19 @@ class PlanOutputs(NamedTuple):
 
 
 def claim_outputs(
-    outputs: Outputs, out: str | None, html: str | None, plot: str | None
+    outputs: Outputs,
+    out: str | None,
+    html: str | None,
+    plot: str | None,
+    out_html: bool = True,
 ) -> PlanOutputs:
-    """Claim the plan file, animation and plot of ``--out DIR`` / ``--html`` / ``--plot``."""
+    """Claim the plan file, animation and plot of ``--out DIR`` / ``--html`` / ``--plot``
+    (``out_html`` False: no animation in DIR)."""
     plan_file = html_path = plot_path = None
     if out:
         folder = outputs.folder(out)
         plan_file = outputs.claim(folder / "plan.npz", "plan file", (".npz",))
-        html_path = folder / "plan.html"
+        html_path = folder / "plan.html" if out_html else None
         plot_path = folder / "plan.png"
     html_path = html or html_path
     plot_path = plot or plot_path
@@ -113,7 +123,7 @@ def _state(x: float, y: float, heading: float, speed: float) -> dict[str, float]
 def run(args: argparse.Namespace) -> dict:
     throw = _throw(args)
     with Outputs(force=args.force) as outputs:
-        paths = claim_outputs(outputs, args.out, args.html, args.plot)
+        paths = claim_outputs(outputs, args.out, args.html, args.plot, not args.no_html)
         result = plan_and_write(throw, outputs, paths, solver=args.solver, target=args.target)
         outputs.commit()
     return result
@@ -234,7 +244,8 @@ def format_text(result: dict) -> str:
         f"t = {result['segments'][-1]['end_s']:.3f} s ("
         + ", ".join(f"{g['name']} {g['end_s'] - g['start_s']:.2f} s" for g in result["segments"])
         + ")",
-        f"limits (largest ratio): traction {c['traction_ratio']:.4f}, wheel speed "
+        f"limits (largest ratio on the dense check): traction (planned total wheel force / "
+        f"F_m_h) {c['traction_ratio']:.4f}, wheel speed "
         f"{c['wheel_speed_ratio']:.4f} ({result['max_wheel_speed_m_s']:.3f} m/s), joint position "
         f"{c['joint_position_ratio']:.4f}, velocity {c['joint_velocity_ratio']:.4f}, torque "
         f"{c['joint_torque_ratio']:.4f}",

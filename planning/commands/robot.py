@@ -7,7 +7,7 @@ import pathlib
 
 import numpy as np
 
-from planning.commands._args import add_force, stone_xy
+from planning.commands._args import add_force, add_stones, check_stones
 from planning.outputs import Outputs
 
 NAME = "robot"
@@ -20,18 +20,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE.html",
         help="write the robot on the sheet as a standalone meshcat HTML file",
     )
-    p.add_argument(
-        "--stone",
-        action="append",
-        type=stone_xy,
-        default=[],
-        metavar="X,Y",
-        help="a resting stone at (X, Y) [m] in the HTML scene; repeatable",
-    )
+    add_stones(p, "a resting stone in the HTML scene")
     add_force(p)
 
 
 def run(args: argparse.Namespace) -> dict:
+    check_stones(args.stone)
     with Outputs(force=args.force) as outputs:
         html = None if args.html is None else outputs.claim(args.html, "scene", (".html",))
         result = _describe(args, outputs, html)
@@ -86,7 +80,8 @@ def _describe(args: argparse.Namespace, outputs: Outputs, html: pathlib.Path | N
         from sim.view_meshcat import export_robot_scene_html
 
         angles = grasp.arm_angles_rad
-        export_robot_scene_html(outputs.stage(html), args.stone, arm_angles_rad=angles)
+        stones = [(s.x, s.y) for s in args.stone]
+        export_robot_scene_html(outputs.stage(html), stones, arm_angles_rad=angles)
         out["html"] = str(html)
     return out
 

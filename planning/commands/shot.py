@@ -7,7 +7,7 @@ import pathlib
 
 import numpy as np
 
-from planning.commands._args import PLOT_SUFFIXES, add_force, real, stone_xy
+from planning.commands._args import PLOT_SUFFIXES, add_force, add_stones, check_stones, real
 from planning.outputs import Outputs
 from sim.inverse import check_in_play
 from sim.params import PAPER_SHEET, PAPER_STONE
@@ -21,19 +21,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--y0", type=real, required=True, help="release y on the throw line [m]")
     p.add_argument("--speed", type=real, required=True, help="release speed U0 [m/s]")
     p.add_argument("--heading", type=real, required=True, help="release heading phi0 [rad]")
-    p.add_argument(
-        "--stone",
-        action="append",
-        type=stone_xy,
-        default=[],
-        metavar="X,Y",
-        help="a resting stone at (X, Y) [m]; repeatable",
-    )
+    add_stones(p, "a resting stone")
     p.add_argument("--plot", metavar="FILE.png", help="draw the sheet, paths and rest positions")
     add_force(p)
 
 
 def run(args: argparse.Namespace) -> dict:
+    check_stones(args.stone)
     with Outputs(force=args.force) as outputs:
         plot = None if args.plot is None else outputs.claim(args.plot, "plot", PLOT_SUFFIXES)
         result = _shot(args, outputs, plot)
@@ -46,7 +40,7 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
 
     throw = Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading)
     check_in_play("release (--y0)", throw.x0, throw.y0, PAPER_SHEET, PAPER_STONE)
-    layout = np.asarray(args.stone, dtype=float).reshape(-1, 2)
+    layout = np.array([(s.x, s.y) for s in args.stone], dtype=float).reshape(-1, 2)
     result = simulate_throw(throw, layout)
     out = {
         "throw": throw.as_dict(),

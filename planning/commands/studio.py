@@ -5,21 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.commands._args import real, stone_xy_team
+from planning.commands._args import add_stones, check_stones, real
 
 NAME = "studio"
 HELP = "interactive studio in the browser: sliders y0, U0, phi0 (localhost only, behind a check)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--stone",
-        action="append",
-        type=stone_xy_team,
-        default=None,
-        metavar="X,Y,TEAM",
-        help="a resting stone (default: an embedded layout); repeatable",
-    )
+    add_stones(p, "a resting stone (default: an embedded layout)")
     p.add_argument(
         "--duration",
         type=real,
@@ -31,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from planning.studio import DEFAULT_LAYOUT, Studio
 
-    with Studio(args.stone if args.stone is not None else DEFAULT_LAYOUT) as studio:
+    check_stones(args.stone)
+    with Studio(args.stone or DEFAULT_LAYOUT) as studio:
         sys.stderr.write(
             f"curlbot studio at {studio.url} (Ctrl-C to stop; the address holds a secret: "
             "share it only with those who may drive the studio)\n"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-from planning.commands._args import add_force, stone_xy
+from planning.commands._args import add_force, add_stones, check_stones
+from planning.commands._progress import progress
 from planning.outputs import Outputs
 
 NAME = "validate"
@@ -14,14 +15,7 @@ HELP = "run a plan file in Drake (push, release, glide, collisions) and compare 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("plan_file", metavar="PLAN_FILE", help="a plan file (.npz) from curlbot plan")
-    p.add_argument(
-        "--stone",
-        action="append",
-        type=stone_xy,
-        default=[],
-        metavar="X,Y",
-        help="a resting stone at (X, Y) [m]; repeatable",
-    )
+    add_stones(p, "a resting stone")
     p.add_argument(
         "--html", metavar="FILE.html", help="write Drake's meshcat replay of the throw to FILE"
     )
@@ -49,9 +43,11 @@ def _parameters(meta: dict) -> dict:
 
 
 def run(args: argparse.Namespace) -> dict:
+    check_stones(args.stone)
     with Outputs(force=args.force) as outputs:
         html = None if args.html is None else outputs.claim(args.html, "replay", (".html",))
-        result = validate_and_write(args.plan_file, args.stone, outputs, html)
+        stones = [(s.x, s.y) for s in args.stone]
+        result = validate_and_write(args.plan_file, stones, outputs, html)
         outputs.commit()
     return result
 
@@ -65,11 +61,18 @@ def validate_and_write(
 
     plan = load_plan_file(plan_file)
     parameters = _parameters(plan.meta)
+    progress(
+        "validate",
+        f"executing the {plan.trajectory.duration_s:.1f} s plan in Drake among "
+        f"{len(stones)} stone(s), then the glide to rest",
+    )
     report = validate(plan.trajectory, stones, meshes=html is not None, **parameters)
+    progress("validate", f"simulated {report.sim_time_s:.1f} s in {report.wall_time_s:.1f} s")
     out = report.as_dict()
     if html is not None:
         from sim.drake_replay import write_replay_html
 
+        progress("validate", f"writing Drake's replay {html}")
         write_replay_html(report, outputs.stage(html), **parameters)
         out["html"] = str(html)
     return out
@@ -90,7 +93,8 @@ def format_text(result: dict) -> str:
         f"rest (model, planned release): {_xy(result['final_planned'])}",
         f"largest gap Drake - model: {result['max_final_error_m']:.4f} m "
         f"(to the planned release: {result['max_planned_gap_m']:.4f} m)",
-        f"peak traction {100.0 * result['peak_traction_ratio']:.1f} % of F_m_h; "
+        f"traction in Drake (simulated total wheel friction / F_m_h, peak): "
+        f"{result['peak_traction_ratio']:.3f}; "
         f"{result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s",
     ]
     if "html" in result:
