@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planning._checks import require_throw
 from planning.states import push_length_m, stone_start_xy
 from robots._validate import non_negative, positive
 from robots.errors import InfeasibleThrow
@@ -101,6 +102,7 @@ def push_requirements(
         InfeasibleThrow: only for a push geometry that does not exist (``"heading"``,
             ``"release_beyond_start_line"``).
     """
+    throw = require_throw(throw)
     d = push_length_m(throw, sheet)
     accel = throw.speed**2 / (2.0 * d)
     force = (robot.mass_kg + stone.mass_kg) * accel + stone.friction_force_n
@@ -129,6 +131,7 @@ def check_throw(
     Raises:
         InfeasibleThrow: for the first violated bound, in the order of the module docstring.
     """
+    throw = require_throw(throw)
     margin = non_negative("margin", margin)
     y_max = sheet.half_width_m - stone.radius_m
     x_max = sheet.back_line_m - stone.radius_m

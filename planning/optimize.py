@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planning._checks import require_throw
 from planning.states import LineState, push_length_m, start_line_state, throw_line_state
 from planning.wheels import wheel_force_sum
 from robots.casadi_twin import CasadiTwin
@@ -496,6 +497,7 @@ class PushOptimizer:
             InfeasibleThrow: if the start point is off the sheet (see :mod:`planning.states`).
             PlanningFailed: if the solver does not converge (its statistics attached).
         """
+        throw = require_throw(throw)
         if throw.speed < 0.05:
             raise InvalidParameter("throw.speed", throw.speed, ">= 0.05 m/s to plan a push")
         l_bh = self.robot.spec.handle_distance_m

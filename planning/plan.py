@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from planning._checks import require_throw
 from planning._segments import (
     KnotSegment,
     LimitSeries,
@@ -209,6 +210,7 @@ class ThrowPlanner:
 
     def plan(self, throw: Throw, warm_start: ThrowPlan | PushSolution | None = None) -> ThrowPlan:
         """Plan ``throw`` (see :func:`plan_throw`)."""
+        throw = require_throw(throw)
         check_throw(throw, self.limits, self.sheet, self.robot.stone)
         if isinstance(warm_start, ThrowPlan):
             warm_start = warm_start.push
@@ -320,5 +322,6 @@ def plan_throw(
         PlanningFailed: if the optimiser does not converge.
         RetimingFailed: if the arm retraction cannot be retimed.
     """
+    throw = require_throw(throw)
     planner = _default_planner(spec, sheet, stone, options)
     return planner.plan(throw, warm_start)

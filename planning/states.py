@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from planning._checks import require_throw
 from robots._validate import positive
 from robots.errors import InfeasibleThrow
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet
@@ -70,6 +71,7 @@ def throw_line_state(throw: Throw, handle_offset_m: float) -> LineState:
         throw: The stone's release state.
         handle_offset_m: Horizontal distance l_b-h from the base centre to the stone centre in [m].
     """
+    throw = require_throw(throw)
     l_bh = positive("handle_offset_m", handle_offset_m)
     phi = throw.heading
     return LineState(
@@ -84,6 +86,7 @@ def push_length_m(throw: Throw, sheet: Sheet = PAPER_SHEET) -> float:
         InfeasibleThrow: ``"heading"`` if the stone would not move towards +x (|phi0| >= pi/2);
             ``"release_beyond_start_line"`` if x0 is not beyond the start line.
     """
+    throw = require_throw(throw)
     cos_phi = math.cos(throw.heading)
     if cos_phi <= 0.0:
         raise InfeasibleThrow(
@@ -109,6 +112,7 @@ def stone_start_xy(
         InfeasibleThrow: as :func:`push_length_m`, and ``"start_point_on_sheet"`` if the stone
             (radius ``stone_radius_m``) would not lie wholly on the sheet there.
     """
+    throw = require_throw(throw)
     d = push_length_m(throw, sheet)
     y = throw.y0 - d * math.sin(throw.heading)
     y_max = sheet.half_width_m - stone_radius_m
@@ -139,6 +143,7 @@ def start_line_state(
     Raises:
         InfeasibleThrow: see :func:`stone_start_xy`.
     """
+    throw = require_throw(throw)
     l_bh = positive("handle_offset_m", handle_offset_m)
     xs, ys = stone_start_xy(throw, sheet, stone_radius_m)
     phi = throw.heading
