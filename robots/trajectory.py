@@ -75,6 +75,9 @@ class TrajectorySample(NamedTuple):
 
 def _array(name: str, value, ncols: int | None, nrows: int | None = None) -> np.ndarray:
     try:
+        kind = np.asarray(value).dtype.kind
+        if kind in "cSUV":  # complex, text, structured: float() would convert or truncate them
+            raise TypeError(f"dtype kind {kind!r}")
         a = np.array(value, dtype=float)
     except (TypeError, ValueError) as e:
         raise InvalidParameter(name, type(value).__name__, "an array of real numbers") from e
@@ -138,8 +141,11 @@ class Trajectory:
                 f"heading jump of {jumps.max():.6g} rad",
                 "an unwrapped heading (steps < pi)",
             )
-        arm = np.array(self.arm_q, dtype=float)
-        n_arm = arm.shape[1] if arm.ndim == 2 and arm.shape[1] >= 1 else 1
+        try:
+            arm = np.shape(self.arm_q)
+        except ValueError:  # ragged: _array reports it
+            arm = ()
+        n_arm = arm[1] if len(arm) == 2 and arm[1] >= 1 else 1
         arm_q = _array("arm_q", self.arm_q, n_arm, n)
         stone = _array("stone_xy", self.stone_xy, 2)
         m = stone.shape[0]
