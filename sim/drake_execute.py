@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from robots.errors import InvalidParameter
+from robots.errors import InvalidParameter, ResourceLimitExceeded
 from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import Trajectory
 from sim.drake_control import DEFAULT_CONTROL, BaseController, ControlParams, base_reference
@@ -38,7 +38,23 @@ from sim.drake_robot import GRIP_HAND_FRAME, RobotScene, build_robot_scene
 from sim.drake_scene import DEFAULT_CONTACT, ContactParams
 from sim.params import GRAVITY, PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
-__all__ = ["ReleaseMeasurement", "TrackingErrors", "ExecutionResult", "execute"]
+__all__ = [
+    "ReleaseMeasurement",
+    "TrackingErrors",
+    "ExecutionResult",
+    "execute",
+    "MAX_DURATION_S",
+    "MAX_STEPS",
+]
+
+MAX_DURATION_S = 120.0
+"""Longest trajectory [s] (``t[-1] - t[0]``) :func:`execute` runs. A real throw lasts 5-10 s;
+at the default 2 ms step 120 s is 60,000 steps, about a minute and a half of wall time."""
+MAX_STEPS = 200_000
+"""Most plant steps :func:`execute` may plan for (push, glide to the trajectory's end, braking
+and the ``max_brake_s`` reserve). Computing the references peaks at ~650 bytes per step (170
+kept), so this bounds them to ~130 MB; it allows a 6 s plan at a 55 us step, or the longest plan
+at 0.6 ms."""
 
 _GRASP_XY_TOL_M = 0.01
 """Largest horizontal distance [m] between the hand's handle frame and ``stone_xy[0]`` at t[0]."""
@@ -214,6 +230,18 @@ def _wheel_traction(results, wheel_bodies, mu: float) -> tuple[float, float]:
     return total, ratio
 
 
+def _check_steps(steps: float) -> None:
+    """Raise ResourceLimitExceeded if ``steps`` (a float estimate, maybe inf) exceeds MAX_STEPS."""
+    if not steps <= MAX_STEPS:
+        raise ResourceLimitExceeded(
+            "simulation steps",
+            steps,
+            MAX_STEPS,
+            "steps",
+            "shorten the trajectory or raise ContactParams.time_step_s",
+        )
+
+
 def execute(
     trajectory: Trajectory,
     layout_xy=(),
@@ -242,7 +270,19 @@ def execute(
     Raises:
         InvalidParameter: The trajectory has no velocities, not six arm joints, a release at
             its first sample, or does not start with the stone in the hand.
+        ResourceLimitExceeded: The trajectory lasts longer than :data:`MAX_DURATION_S`, or would
+            take more than :data:`MAX_STEPS` steps; raised before anything is built.
     """
+    duration = trajectory.duration_s
+    if not duration <= MAX_DURATION_S:
+        raise ResourceLimitExceeded(
+            "trajectory duration",
+            duration,
+            MAX_DURATION_S,
+            "s",
+            "a throw lasts seconds; check the trajectory's times",
+        )
+    _check_steps((duration + control.max_brake_s) / contact.time_step_s)  # a lower bound
     from pydrake.systems.analysis import Simulator
 
     layout = np.asarray(layout_xy, dtype=float).reshape(-1, 2)
@@ -275,6 +315,7 @@ def execute(
     brake = control.brake_fraction * spec.traction_limit_n / base.mass
     v_end = float(np.hypot(*trajectory.sample(trajectory.t[-1]).base_velocity[0, :2]))
     t_stop = max(trajectory.t[-1] - t0 + v_end / brake, t_rel - t0 + control.post_release_s)
+    _check_steps(n_push + (t_stop - (t_rel - t0) + control.max_brake_s) / dt)
     n_min = n_push + max(1, math.ceil((t_stop - (t_rel - t0)) / dt))
     n_max = n_min + math.ceil(control.max_brake_s / dt)
     tau = np.arange(n_max + 1) * dt
