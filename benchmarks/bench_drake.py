@@ -21,7 +21,7 @@ import numpy as np
 
 from planning.plan import plan_throw
 from robots.errors import CurlbotError
-from sim.drake_validate import ValidationReport, validate
+from sim.drake.validate import ValidationReport, validate
 from sim.inverse import aim_draw
 from sim.multistone import simulate_throw
 from sim.params import PAPER_SHEET, PAPER_STONE

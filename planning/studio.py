@@ -35,7 +35,7 @@ from planning._origin_guard import OriginGuard
 from planning.best import DEFAULT_SEARCH, SearchOptions, best_shot
 from planning.states import start_line_state, throw_line_state
 from robots.errors import CurlbotError, InvalidParameter
-from sim.meshcat_draw import draw_box, draw_path, draw_sheet, draw_stone
+from sim.drake.meshcat_draw import draw_box, draw_path, draw_sheet, draw_stone, start_meshcat
 from sim.multistone import simulate_throw
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 from sim.scoring import score
@@ -102,7 +102,7 @@ def validate_in_drake(throw: Throw, layout: Sequence[tuple[float, float, str]]):
         (summary, rest positions (M + 1, 2) [m] in Drake, thrown stone first).
     """
     from planning.plan import plan_throw
-    from sim.drake_validate import validate
+    from sim.drake.validate import validate
 
     plan = plan_throw(throw)
     report = validate(plan.trajectory, [(x, y) for x, y, _ in layout])
@@ -149,14 +149,8 @@ class Studio:
         self._guard = OriginGuard(None) if guard else None
         try:
             if meshcat is None:
-                from pydrake.geometry import Meshcat, MeshcatParams
-
-                params = MeshcatParams()
-                params.host = "127.0.0.1"
-                params.port = 0
-                if self._guard is not None:
-                    params.web_url_pattern = self._guard.url
-                meshcat = Meshcat(params)
+                url = None if self._guard is None else self._guard.url
+                meshcat = start_meshcat("127.0.0.1", 0, url)
             if self._guard is not None:
                 self._guard.upstream_port = meshcat.port()
             self._setup(layout, meshcat, validate, search_options, sheet, stone)

@@ -260,4 +260,18 @@ class UsageError(CurlbotError, ValueError):
     the user's terms (options and their values, stones numbered as given)."""
 
 
-__all__ += ["ResourceLimitExceeded", "OutputError", "UsageError"]
+class MissingDependency(CurlbotError, ImportError):
+    """An optional dependency that a feature needs is not installed.
+
+    Attributes:
+        package: The missing package, e.g. ``"Drake"``.
+        install: The command that installs it.
+    """
+
+    def __init__(self, package: str, install: str) -> None:
+        self.package = package
+        self.install = install
+        super().__init__(f"{package} is not installed; install it with: {install}")
+
+
+__all__ += ["ResourceLimitExceeded", "OutputError", "UsageError", "MissingDependency"]

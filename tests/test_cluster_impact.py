@@ -185,8 +185,8 @@ def test_touching_cluster_hit_agrees_with_drake(layout, limit_m):
     such layouts at 0.88 m/s); the rest of the gap is Drake's finite stiffness (the stones move
     ~0.3 mm during the 1.4 ms contact), so the limits are a few times the measured gap."""
     pytest.importorskip("pydrake")
-    from sim.drake_glide import glide, planar_states
-    from sim.drake_scene import DEFAULT_CONTACT
+    from sim.drake.glide import glide, planar_states
+    from sim.drake.scene import DEFAULT_CONTACT
 
     rest_z = -M * GRAVITY / (DEFAULT_CONTACT.foot_count * DEFAULT_CONTACT.ice_stiffness_n_m)
     xy = np.vstack([[7.5, 0.0], layout])

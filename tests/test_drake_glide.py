@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from robots.errors import SimulationFailed
-from sim.drake_glide import glide, planar_states
-from sim.drake_scene import DEFAULT_CONTACT
+from sim.drake.glide import glide, planar_states
+from sim.drake.scene import DEFAULT_CONTACT
 from sim.multistone import simulate
 from sim.params import GRAVITY, PAPER_STONE
 

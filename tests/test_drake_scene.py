@@ -13,8 +13,8 @@ import pytest
 from robots.errors import InvalidParameter
 from robots.model import EE_FRAME, WHEEL_FRAMES, build_robot_model
 from robots.params import PAPER_ROBOT
-from sim.drake_assets import robot_descriptions
-from sim.drake_scene import ContactParams, pair_friction
+from sim.drake.assets import robot_descriptions
+from sim.drake.scene import ContactParams, pair_friction
 from sim.params import GRAVITY, PAPER_STONE
 
 
@@ -24,7 +24,7 @@ def drake_robot():
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
 
-    from sim.drake_robot import add_robot
+    from sim.drake.robot import add_robot
 
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)

@@ -15,8 +15,8 @@ import pytest
 from planning.plan import plan_throw
 from robots.errors import InvalidParameter
 from robots.trajectory import Trajectory
-from sim.drake_reference import straight_push_trajectory
-from sim.drake_validate import validate
+from sim.drake.reference import straight_push_trajectory
+from sim.drake.validate import validate
 from sim.inverse import aim_draw
 from sim.params import PAPER_STONE
 from sim.throw import Throw
@@ -133,7 +133,7 @@ def test_stone_not_in_the_hand_is_refused():
 
 def test_replay_html_is_a_standalone_page(planned_hit, tmp_path):
     """The replay is one HTML file with meshcat's viewer and the recorded animation."""
-    from sim.drake_replay import write_replay_html
+    from sim.drake.replay import write_replay_html
 
     path = write_replay_html(planned_hit, tmp_path / "throw.html", frames_per_second=10.0)
     text = open(path, encoding="utf-8").read()

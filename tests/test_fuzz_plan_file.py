@@ -312,7 +312,7 @@ def test_cli_reports_refused_files_in_one_line(target, data):
 def test_cli_on_a_valid_plan_gets_past_loading(tmp_path, monkeypatch):
     """The CLI's refusal above comes from the reader: a valid plan reaches the validator (which
     is replaced here, so that Drake does not run)."""
-    import sim.drake_validate
+    import sim.drake.validate
 
     reached = []
 
@@ -320,7 +320,7 @@ def test_cli_on_a_valid_plan_gets_past_loading(tmp_path, monkeypatch):
         reached.append(trajectory)
         raise PlanFileError("stop before Drake")
 
-    monkeypatch.setattr(sim.drake_validate, "validate", fake_validate)
+    monkeypatch.setattr(sim.drake.validate, "validate", fake_validate)
     tr = Trajectory(
         t=ARRAYS["t"],
         base_pose=ARRAYS["base_pose"],

@@ -228,7 +228,7 @@ def test_times_scaled_by_1e9_are_refused_at_load(tmp_path):
 def test_drake_execute_refuses_a_long_trajectory_before_building(monkeypatch):
     """execute() refuses a trajectory longer than its cap with ResourceLimitExceeded before it
     builds a scene or allocates a step array (the scene builder here fails the test)."""
-    import sim.drake_execute as drake_execute
+    import sim.drake.execute as drake_execute
 
     def no_scene(*args, **kwargs):
         raise AssertionError("the scene was built")
@@ -247,8 +247,8 @@ def test_drake_execute_refuses_a_long_trajectory_before_building(monkeypatch):
 def test_drake_execute_refuses_too_many_steps_before_building(monkeypatch):
     """A short trajectory at a tiny plant step would need more than MAX_STEPS steps: refused
     with the step bound before anything is built."""
-    import sim.drake_execute as drake_execute
-    from sim.drake_scene import ContactParams
+    import sim.drake.execute as drake_execute
+    from sim.drake.scene import ContactParams
 
     monkeypatch.setattr(drake_execute, "build_robot_scene", lambda *a, **k: 1 / 0)
     with pytest.raises(ResourceLimitExceeded, match="simulation steps") as info:

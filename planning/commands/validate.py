@@ -57,7 +57,7 @@ def validate_and_write(
 ) -> dict:
     """Run the plan file in Drake among ``stones``; stage the claimed replay ``html``."""
     from planning.plan_file import load_plan_file
-    from sim.drake_validate import validate
+    from sim.drake.validate import validate
 
     plan = load_plan_file(plan_file)
     parameters = _parameters(plan.meta)
@@ -70,7 +70,7 @@ def validate_and_write(
     progress("validate", f"simulated {report.sim_time_s:.1f} s in {report.wall_time_s:.1f} s")
     out = report.as_dict()
     if html is not None:
-        from sim.drake_replay import write_replay_html
+        from sim.drake.replay import write_replay_html
 
         progress("validate", f"writing Drake's replay {html}")
         write_replay_html(report, outputs.stage(html), **parameters)

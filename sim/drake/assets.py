@@ -11,7 +11,7 @@ the installed ``example-robot-data``), with three changes made to the text in me
 * The arm's inline materials, all named ``carbon_fiber`` with different colours, get unique names
   (Drake rejects a material name defined twice). The arm keeps no collision geometry and no
   ``<transmission>``: it never touches anything in a throw (the grip is a constraint, see
-  :mod:`sim.drake_scene`), and its actuators are added by the scene.
+  :mod:`sim.drake.scene`), and its actuators are added by the scene.
 * The base's wheel joints are placed at ``RobotSpec.wheel_contact_points_in_base`` (as the
   Pinocchio model does) and the wheels' collision cylinders are removed: the scene gives each
   wheel a sphere of the wheel radius, whose single contact point lies under the wheel centre

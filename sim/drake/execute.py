@@ -1,11 +1,11 @@
 """Drake executes a robot trajectory: the push on the ice, the release, the braking.
 
-The robot scene (discrete, :mod:`sim.drake_scene`) holds the robot, the thrown stone (index 0)
+The robot scene (discrete, :mod:`sim.drake.scene`) holds the robot, the thrown stone (index 0)
 and the resting stones. Every plant step ``dt`` (at most ``ContactParams.time_step_s``, chosen
 so that the release falls on a step) the executor reads the state and sets the actuation, a
 zero-order hold:
 
-* Base: :class:`sim.drake_control.BaseController` (traction-aware wheel torques).
+* Base: :class:`sim.drake.control.BaseController` (traction-aware wheel torques).
 * Arm: Drake's implicit joint PD (``PdControllerGains``, SAP) on the trajectory's joint angles
   and rates, plus gravity compensation as feed-forward, clamped to the URDF's effort limits.
 * Grip: a bushing (``LinearBushingRollPitchYaw``) between the hand's handle frame
@@ -33,9 +33,9 @@ import numpy as np
 from robots.errors import InvalidParameter, ResourceLimitExceeded
 from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import Trajectory
-from sim.drake_control import DEFAULT_CONTROL, BaseController, ControlParams, base_reference
-from sim.drake_robot import GRIP_HAND_FRAME, RobotScene, build_robot_scene
-from sim.drake_scene import DEFAULT_CONTACT, ContactParams
+from sim.drake.control import DEFAULT_CONTROL, BaseController, ControlParams, base_reference
+from sim.drake.robot import GRIP_HAND_FRAME, RobotScene, build_robot_scene
+from sim.drake.scene import DEFAULT_CONTACT, ContactParams
 from sim.params import GRAVITY, PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = [

@@ -24,7 +24,7 @@ import numpy as np
 
 from robots._validate import positive
 from robots.errors import InvalidParameter, SimulationFailed
-from sim.drake_scene import (
+from sim.drake.scene import (
     DEFAULT_CONTACT,
     ContactParams,
     add_ice,

@@ -12,7 +12,7 @@ import numpy as np
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 from sim.plot import TEAM_COLOURS
 
-__all__ = ["TEAM_RGBA", "draw_sheet", "draw_stone", "draw_path", "draw_box"]
+__all__ = ["TEAM_RGBA", "start_meshcat", "draw_sheet", "draw_stone", "draw_path", "draw_box"]
 
 
 def _rgba(hex_colour: str) -> tuple[float, float, float, float]:
@@ -24,6 +24,24 @@ TEAM_RGBA = {team: _rgba(colour) for team, colour in TEAM_COLOURS.items()}
 
 STONE_HEIGHT_M = 0.11
 """Height of the drawn stone body [m] (a curling stone is about 0.114 m tall)."""
+
+
+def start_meshcat(host: str = "127.0.0.1", port: int = 0, web_url_pattern: str | None = None):
+    """A new Drake ``Meshcat`` server on ``host``; ``port`` 0 takes a free port.
+
+    Args:
+        host: Interface to listen on (loopback by default: nothing outside the machine reaches it).
+        port: TCP port; 0 lets the system pick a free one.
+        web_url_pattern: The URL meshcat reports for itself (e.g. a checking front's address).
+    """
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    params = MeshcatParams()
+    params.host = host
+    params.port = port
+    if web_url_pattern is not None:
+        params.web_url_pattern = web_url_pattern
+    return Meshcat(params)
 
 
 def _pose(x: float, y: float, z: float, yaw: float = 0.0):

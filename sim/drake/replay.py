@@ -16,7 +16,7 @@ import numpy as np
 
 from robots._validate import positive
 from robots.params import PAPER_ROBOT, RobotSpec
-from sim.drake_validate import ValidationReport
+from sim.drake.validate import ValidationReport
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = ["replay_html", "write_replay_html"]
@@ -49,7 +49,7 @@ def replay_html(
     from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams
     from pydrake.systems.framework import DiagramBuilder
 
-    from sim.drake_robot import build_robot_scene
+    from sim.drake.robot import build_robot_scene
 
     positive("frames_per_second", frames_per_second)
     run, rest = report.execution, report.glide

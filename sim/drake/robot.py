@@ -1,10 +1,10 @@
 """The robot in Drake: the base and the arm parsed from the robot's URDFs, and the robot scene.
 
-:func:`add_robot` parses the descriptions of :mod:`sim.drake_assets` (the same files the
+:func:`add_robot` parses the descriptions of :mod:`sim.drake.assets` (the same files the
 Pinocchio model of :mod:`robots.model` reads), welds the arm's root to the base at
 ``RobotSpec.arm_mount_*``, gives each wheel a contact sphere and a motor, and each arm joint a
 motor with the URDF's effort limit. :func:`build_robot_scene` adds the ice, the stones and the
-grip (see :mod:`sim.drake_execute`) and finalizes a discrete plant.
+grip (see :mod:`sim.drake.execute`) and finalizes a discrete plant.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from typing import Any, NamedTuple
 
 from robots._validate import positive
 from robots.params import PAPER_ROBOT, WHEEL_NAMES, RobotSpec
-from sim.drake_control import DEFAULT_CONTROL, ControlParams
-from sim.drake_scene import (
+from sim.drake.control import DEFAULT_CONTROL, ControlParams
+from sim.drake.scene import (
     DEFAULT_CONTACT,
     ContactParams,
     add_ice,
@@ -77,7 +77,7 @@ def add_robot(
     from pydrake.multibody.parsing import Parser
 
     from robots.model import ARM_JOINTS, BASE_FRAME, EE_FRAME
-    from sim.drake_assets import robot_descriptions
+    from sim.drake.assets import robot_descriptions
 
     positive("wheel_torque_limit_n_m", wheel_torque_limit_n_m)
     files = robot_descriptions(spec, meshes=meshes)

@@ -11,7 +11,7 @@ Contact model (choices measured in ``docs/drake_validation.md``):
   section 3: no tangential friction).
 * The robot's wheels touch the ice through spheres of the wheel radius (one contact point under
   each wheel centre); the chassis keeps its URDF box; the arm has no collision geometry (see
-  :mod:`sim.drake_robot`).
+  :mod:`sim.drake.robot`).
 * Drake combines two geometries' friction as 2 mu1 mu2 / (mu1 + mu2), stiffness in series and
   Hunt & Crossley dissipation weighted by stiffness. Every geometry here gets twice the pair
   stiffness and the pair's dissipation, and the ice a friction of 1; the other side's friction

@@ -1,7 +1,7 @@
 """Validate a throw in Drake: execute the robot's trajectory, glide the stones, compare.
 
-:func:`validate` runs the robot scene (:mod:`sim.drake_execute`) through the push, the release
-and the braking, hands the stones' states to the stones-only glide scene (:mod:`sim.drake_glide`)
+:func:`validate` runs the robot scene (:mod:`sim.drake.execute`) through the push, the release
+and the braking, hands the stones' states to the stones-only glide scene (:mod:`sim.drake.glide`)
 and compares
 
 * Drake's release (speed, heading, position) with the trajectory's planned release;
@@ -23,15 +23,15 @@ import numpy as np
 from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import ReleaseState, Trajectory
 from sim.batch import as_points
-from sim.drake_control import DEFAULT_CONTROL, ControlParams
-from sim.drake_execute import (
+from sim.drake.control import DEFAULT_CONTROL, ControlParams
+from sim.drake.execute import (
     ExecutionResult,
     ReleaseMeasurement,
     TrackingErrors,
     execute,
 )
-from sim.drake_glide import GlideResult, glide
-from sim.drake_scene import DEFAULT_CONTACT, ContactParams
+from sim.drake.glide import GlideResult, glide
+from sim.drake.scene import DEFAULT_CONTACT, ContactParams
 from sim.multistone import SimulationResult, simulate
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
@@ -175,9 +175,9 @@ def validate(
         meshes: Load the arm's visual meshes (for a replay).
 
     Raises:
-        InvalidParameter: see :func:`sim.drake_execute.execute`; OverlappingStones or
+        InvalidParameter: see :func:`sim.drake.execute.execute`; OverlappingStones or
             InvalidParameter for a bad layout (checked by the analytic model first).
-        SimulationFailed: see :func:`sim.drake_glide.glide`.
+        SimulationFailed: see :func:`sim.drake.glide.glide`.
     """
     wall = time.perf_counter()
     layout = as_points("stones", stones)
