@@ -50,7 +50,8 @@ def draw_reach(
     Args:
         limits: The robot's mass, handle offset, wheel-speed and traction limits.
         distances_m: Increasing, positive distances past the throw line [m].
-        sheet, stone: The sheet and stone the draws are aimed on.
+        sheet: The sheet the draws are aimed on.
+        stone: The stone thrown (its deceleration sets the release speed).
         y_m: Lateral position of the release and the target [m].
 
     Raises:
