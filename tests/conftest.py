@@ -1,8 +1,10 @@
 """Shared test set-up: a fixed hypothesis profile, and the demo run once per session.
 
 Hypothesis runs derandomised and without its example database by default (profile ``ci``), so
-every clone draws the same examples and a run takes the same time; ``HYPOTHESIS_PROFILE=explore``
-draws fresh random examples (and keeps a database) for local bug hunting.
+every clone draws the same examples and a run takes the same time. ``HYPOTHESIS_PROFILE=ci-trace``
+is the same profile printing each example (with ``pytest -s``), to compare two runs;
+``HYPOTHESIS_PROFILE=explore`` draws fresh random examples (and keeps a database) for local bug
+hunting.
 """
 
 from __future__ import annotations
@@ -11,9 +13,11 @@ import json
 import os
 
 import pytest
-from hypothesis import settings
+from hypothesis import Verbosity, settings
 
 settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
+# The ci profile, printing every example it tries (pytest -s): two runs can be diffed.
+settings.register_profile("ci-trace", settings.get_profile("ci"), verbosity=Verbosity.verbose)
 settings.register_profile("explore", deadline=None, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
