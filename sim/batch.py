@@ -8,8 +8,13 @@ predicted contact time is kept until one of its stones changes state (an impact,
 leaving play), so a step re-solves only the pairs of the stones it changed.
 
 Impacts of isolated pairs are the closed form, vectorised over lanes; an impact where a third
-stone touches the pair is a cluster impact (:mod:`sim.cluster_impact`), solved lane by lane
-(clusters are rare: only touching layouts make them).
+stone touches the pair is a cluster impact (:mod:`sim.cluster_impact`); the cluster impacts of
+one step are solved together, one call per cluster size.
+
+Bounded work: every lane counts its event steps and the units of work of its cluster impacts
+(changes of the contact set inside an impact) against ``max_events``, so the cap trips after a
+bounded amount of computation whatever the layout (a touching pack with e < 1 can make endless
+ever smaller impacts, and each impact of a large cluster is itself many contact changes).
 
 It is the same engine :func:`sim.multistone.simulate` runs with one lane, so a batch equals the
 per-throw results (to ~1e-13 m: numpy rounds some operations differently on other array
@@ -25,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
-from sim.cluster_impact import TOUCH_TOL_M, ClusterImpact, resolve_cluster, touching_cluster
+from sim.cluster_impact import TOUCH_TOL_M, ClusterImpact, resolve_clusters
 from sim.dynamics import StoneDynamics, StraightLineDynamics
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
@@ -111,7 +116,8 @@ def run_lanes(
     """Run N lanes of K stones, ``position``/``velocity`` (N, K, 2) [m], [m/s], to rest.
 
     Inputs must already be valid (:func:`check_stones`). With ``record`` (for N = 1) every step
-    of lane 0 is appended to it. Raises :class:`EventLimitExceeded` after ``max_events`` steps.
+    of lane 0 is appended to it. Raises :class:`EventLimitExceeded` once a lane needs more than
+    ``max_events`` events (its steps plus the work units of its cluster impacts).
     """
     if (
         isinstance(max_events, bool)
@@ -130,6 +136,7 @@ def run_lanes(
     lanes = np.arange(n)
     p, v = final_xy.copy(), np.array(velocity, dtype=float)
     live, t, c = in_play.copy(), clock.copy(), hits.copy()
+    work: NDArray = np.zeros(n, dtype=np.int64)  # units of cluster-impact work of each lane
     # Contact predictions are absolute times, kept until a stone of the pair changes state
     # (an impact, coming to rest, leaving play): the glides they were computed from still hold.
     predicted = np.full((n, first.size), np.inf)
@@ -143,13 +150,14 @@ def run_lanes(
             final_xy[done], in_play[done], clock[done], hits[done] = (
                 x[~busy] for x in (p, live, t, c)
             )
-            lanes, p, v, live, t, c, moving, predicted, stale = (
-                x[busy] for x in (lanes, p, v, live, t, c, moving, predicted, stale)
+            lanes, p, v, live, t, c, work, moving, predicted, stale = (
+                x[busy] for x in (lanes, p, v, live, t, c, work, moving, predicted, stale)
             )
             if not lanes.size:
                 break
-        if steps >= max_events:
-            raise EventLimitExceeded(max_events, float(t[0]), int(lanes[0]))
+        if steps + work.max() >= max_events:
+            q = int(np.argmax(work))
+            raise EventLimitExceeded(max_events, float(t[q]), int(lanes[q]))
         steps += 1
         rest = np.where(moving, dynamics.rest_time(v), np.inf)
         towards_side = np.zeros_like(v)
@@ -197,14 +205,34 @@ def run_lanes(
             v[struck[binary], hit_i[binary]] -= change
             v[struck[binary], hit_j[binary]] += change
             c[struck[binary]] += 1
-            for q in np.flatnonzero(group & (w > 0.0)):
-                lane = struck[q]
-                members = touching_cluster(p[lane], live[lane], (hit_i[q], hit_j[q]), radius)
-                impact = resolve_cluster(p[lane, members], v[lane, members], radius, e)
-                v[lane, members] = impact.velocity
-                c[lane] += int(np.count_nonzero(impact.impulse_per_mass_m_s > 0.0))
-                clusters[int(q)] = impact._replace(pairs=members[impact.pairs])
-                moved[lane, members] = True
+            # Cluster impacts of the same size are solved together (sim.cluster_impact); the
+            # work of each counts against the cap of its lane.
+            cq = np.flatnonzero(group & (w > 0.0))
+            if cq.size:
+                cast = struck[cq]
+                member = _clusters(p[cast], live[cast], hit_i[cq], hit_j[cq], radius)
+                size = np.count_nonzero(member, axis=1)
+                for count in np.unique(size):
+                    pick = np.flatnonzero(size == count)
+                    lane_of = cast[pick]
+                    index = np.nonzero(member[pick])[1].reshape(pick.size, count)
+                    solved = resolve_clusters(
+                        p[lane_of[:, None], index],
+                        v[lane_of[:, None], index],
+                        radius,
+                        e,
+                        max_events - steps - work[lane_of],
+                    )
+                    work[lane_of] += solved.work
+                    if np.any(solved.failed):
+                        bad = lane_of[int(np.argmax(solved.failed))]
+                        raise EventLimitExceeded(max_events, float(t[bad]), int(lanes[bad]))
+                    v[lane_of[:, None], index] = solved.velocity
+                    c[lane_of] += np.count_nonzero(solved.impulse_per_mass_m_s > 0.0, axis=1)
+                    moved[lane_of[:, None], index] = True
+                    if record is not None and lane_of[0] == 0 and cq[pick[0]] == 0:
+                        impact = solved.impact(0)
+                        clusters[0] = impact._replace(pairs=index[0][impact.pairs])
         gone = leave <= dt[:, None]
         v[gone] = 0.0
         live &= ~gone
@@ -252,6 +280,22 @@ def run_lanes(
     return BatchResult(final_xy, in_play, hits, clock)
 
 
+def _clusters(position: NDArray, live: NDArray, i: NDArray, j: NDArray, radius: float) -> NDArray:
+    """(L, K) members of the touching cluster of the pair (i, j) in each of L lanes (L, K, 2):
+    the live stones connected to i or j through centres within 2r + TOUCH_TOL_M."""
+    gap = position[:, :, None, :] - position[:, None, :, :]
+    touch = np.hypot(gap[..., 0], gap[..., 1]) <= 2.0 * radius + TOUCH_TOL_M
+    touch &= live[:, :, None] & live[:, None, :]
+    rows = np.arange(len(position))
+    member = np.zeros(live.shape, dtype=bool)
+    member[rows, i] = member[rows, j] = True
+    while True:
+        grown = member | np.any(touch & member[:, :, None], axis=1)
+        if np.array_equal(grown, member):
+            return member
+        member = grown
+
+
 def as_points(name: str, value: ArrayLike) -> NDArray:
     """``value`` as a float array (M, 2); an empty sequence gives shape (0, 2)."""
     array = np.asarray(value, dtype=float)
@@ -275,7 +319,8 @@ def check_stones(
     Args:
         position: Centres (M, 2) in [m], sheet frame.
         velocity: Velocities (M, 2) in [m/s].
-        sheet, stone: The sheet and the stones.
+        sheet: The sheet.
+        stone: The stones.
         names: Names of ``position`` and ``velocity`` used in error messages.
         pairwise: Whether to check that no two of them overlap (False: independent stones).
 
@@ -339,10 +384,12 @@ def simulate_batch(
         speed: Release speed U0 in [m/s], >= 0.
         heading: Release heading phi0 in [rad] from +x, counter-clockwise positive.
         layout_xy: Centres (M, 2) of the resting stones in [m]; may be empty.
-        sheet, stone: Sheet and stone parameters (the paper's by default).
+        sheet: Sheet parameters (the paper's by default).
+        stone: Stone parameters (the paper's by default).
         x0: Release x in [m]; default ``sheet.throw_line_m``.
         dynamics: Stone motion model; default the straight-line glide of ``stone``.
-        max_events: Cap on event steps; :class:`EventLimitExceeded` beyond it.
+        max_events: Cap on the events of each throw: its event steps plus the units of work of
+            its cluster impacts (:mod:`sim.cluster_impact`); :class:`EventLimitExceeded` beyond.
 
     Returns:
         BatchResult with the thrown stone at index 0 and the layout stones after it in order.

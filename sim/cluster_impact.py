@@ -19,11 +19,26 @@ stiffness, no dissipation; ``docs/drake_validation.md``) approaches as it stiffe
 
 The impact ends when every contact is unloaded and none approaches. With linear springs the
 outcome does not depend on k or m: in the time tau = t sqrt(k / m) and the scaled overlap
-d = sqrt(k / m) delta (a velocity), v' = -sum d n, d' = (v_i - v_j) . n. Between changes of the
-contact set the system is linear, x' = A x, and is advanced exactly with the matrix exponential
-(steps of 0.1 / omega_max, omega_max the fastest frequency of the current contact set); a change
-(a contact reaching its peak, unloading, closing) is located by bisection to rounding. The
-impulse of a contact, m times the integral of d over tau, is integrated alongside.
+d = sqrt(k / m) delta (a velocity), v' = -G^T K (d - d_0), d' = G v, with G the (C, 2N) map from
+the stacked velocities to the contacts' approach rates and K the diagonal of the contacts'
+current stiffnesses (1 loading, 1 / e^2 unloading, 0 open; d_0 the permanent overlap of an
+unloading contact).
+
+Between changes of the contact set the motion is solved in closed form, not stepped: with
+s = sqrt(K) and the symmetric S = s G G^T s = Q diag(omega^2) Q^T, the weighted loads
+y = s (d - d_0) obey y'' = -S y, so each mode of Q oscillates (or, for omega = 0, moves
+linearly) and y, its integrals (the impulses, the velocity change) and the overlaps of the open
+contacts are sums of cos, sin and polynomials in tau. The next change of the contact set (a
+contact reaching its peak, unloading, closing) is found by sampling that closed form every
+0.1 / omega_max and locating the first violated sample to 1e-15 of that spacing by repeated
+32-point subdivision. So the work of an impact is one symmetric eigendecomposition per change of
+the contact set, and many impacts of the same size are solved together
+(:func:`resolve_clusters`), which is how the engine resolves the cluster impacts of a batch.
+
+Each change of the contact set, and each stretch of 3.2 / omega_max without one, is one unit of
+work; an impact that needs more than its budget of units raises
+:class:`robots.errors.EventLimitExceeded` (through the engine, the units count against
+``max_events``), so a cap always trips after a bounded amount of computation.
 
 For a binary impact this gives the closed form dv = (1 + e) w / 2 n to ~1e-15 relative (a test
 checks it). For a touching collinear chain of equal masses it is **not** Newton's cradle of
@@ -34,31 +49,72 @@ which is also what Drake's compliant contact gives (``tests/test_cluster_impact.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
-from scipy.linalg import expm
+from numpy.typing import ArrayLike, NDArray
 
-from robots.errors import InvalidParameter
+from robots._validate import finite
+from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
 
-__all__ = ["ClusterImpact", "TOUCH_TOL_M", "touching_cluster", "resolve_cluster"]
+__all__ = [
+    "ClusterImpact",
+    "TOUCH_TOL_M",
+    "DEFAULT_MAX_EVENTS",
+    "touching_cluster",
+    "resolve_cluster",
+    "resolve_clusters",
+    "ClusterBatch",
+]
 
 TOUCH_TOL_M = 1e-9
 """Centres within 2r + this [m] touch and act together in one impact (contacts are located to
 ~1e-12 m, so a stone that reached its contact is well inside; the overlap tolerance of the
 layout check is the same 1e-9 m)."""
 
+DEFAULT_MAX_EVENTS = 10_000
+"""Default budget of work units (contact-set changes) of one impact of :func:`resolve_cluster`
+(a few per contact in practice)."""
+
+_OVERLAP_TOL_M = 1e-9
+"""Centres closer than 2r by more than this [m] overlap (as in :mod:`sim.batch`)."""
+
 _OPEN, _VIRGIN, _ELASTIC = 0, 1, 2
-_MAX_TRANSITIONS = 10_000
-"""Cap on contact-set changes in one cluster impact (a few per contact in practice)."""
 
 _MIN_RESTITUTION = 0.05
 """e below this is taken as this in a cluster: the unloading stiffness k / e^2 is infinite at
-e = 0, and a contact held closed (a stone pushing a stone that pushes a third) then needs steps
-of 0.1 e / omega. So a cluster with e < 0.05 leaves with a relative normal speed of up to
-0.05 w instead of 0 (a binary impact, resolved by the closed form, is exact for every e).
+e = 0, and a contact held closed (a stone pushing a stone that pushes a third) then needs a
+sampling of 0.1 e / omega. So a cluster with e < 0.05 leaves with a relative normal speed of up
+to 0.05 w instead of 0 (a binary impact, resolved by the closed form, is exact for every e).
 """
+
+_SPACING = 0.1
+"""Sampling interval of the closed form, times 1 / omega_max: ~60 samples per fastest period,
+so a contact change is not stepped over."""
+
+_SAMPLES = 32
+"""Samples per block of the search for the next change of the contact set."""
+
+_NOISE = 1e-12
+"""A contact counts as closing only once its overlap passes its level by more than this times
+the lane's largest initial approach rate (the scale of every rate and scaled overlap of the
+impact). The closed form sums modal terms, so a contact far from the pulse, whose true overlap
+is ~1e-60, carries rounding noise of either sign; without the margin it would close and open on
+that noise, one contact change each time. Unloading is detected at zero exactly, so a loaded
+contact always ends. The margin lets an overlap of 1e-12 of the scale go without force, which
+changes the impulses by ~1e-24 of the scale."""
+
+_LOCATE_TOL = 1e-14
+"""A change is located once the violated guard at the upper end of the bracket is below this
+times the lane's scale (or the bracket is below 1e-14 of the sampling interval)."""
+
+_PATIENCE = 20
+"""Steps of regula falsi allowed without halving the bracket before a bisection."""
+
+_LOCATE_STEPS = 200
+"""Cap on the steps locating one change (Illinois converges in ~10; the bisections every third
+step alone bring the bracket below 1e-8 of the sampling interval)."""
 
 
 class ClusterImpact(NamedTuple):
@@ -99,131 +155,468 @@ def touching_cluster(
         member = grown
 
 
-def resolve_cluster(
+_PHI3_SERIES = tuple((-1.0) ** k / math.factorial(2 * k + 3) for k in range(5))
+"""Coefficients of (x - sin x) / x^3 = sum_k (-1)^k x^(2k) / (2k + 3)!, k = 0..4."""
+
+
+def _phi3(x: NDArray, sin: NDArray) -> NDArray:
+    """(x - sin x) / x^3 without cancellation, given ``sin`` = sin x: the series below |x| = 0.25
+    (the first omitted term is < 1e-15 relative there), the direct form above (rounding
+    ~6 eps / x^2 < 3e-14 relative; it multiplies tau^3, so the absolute error is far smaller)."""
+    small = np.abs(x) < 0.25
+    x2 = x * x
+    series = np.full_like(x, _PHI3_SERIES[-1])
+    for c in _PHI3_SERIES[-2::-1]:
+        series = c + x2 * series
+    safe = np.where(small, 1.0, x)
+    return np.where(small, series, (safe - sin) / (safe * safe * safe))
+
+
+class _Modes(NamedTuple):
+    """The closed form of the current contact set of some lanes (see the module docstring).
+
+    With c0, c1, c2 the modal loads and their first and second integrals (L', P, C) at some
+    times, the contacts' weighted loads are y = c0 Q^T, so the overlap of a loaded contact is
+    level + y / s, the rates are rate - c1 Q^T s G G^T, the overlaps of the open contacts
+    d + rate tau - c2 Q^T s G G^T, the velocities u - c1 Q^T s G and the impulses j + s c1 Q^T.
+
+    Attributes:
+        rows: Indices of the lanes it describes.
+        omega: Frequencies (L, C) of the modes of S = s G G^T s = Q diag(omega^2) Q^T.
+        eta, eta_rate: Modal loads Q^T y and their rates at the base time (L, C).
+        qt: Q^T (L, C, C), modes to contacts.
+        push: Q^T s G G^T (L, C, C), integrated modal loads to rate changes.
+        s, inv_s: sqrt of the stiffnesses (L, C), 0 for open contacts, and its inverse (1 there).
+        level: Overlap d_0 of zero force of each contact (L, C).
+        u, d, j: Velocities (L, 2N), overlaps (L, C), impulses (L, C) at the base time.
+        rate: Approach rates G u (L, C) at the base time.
+        h: Sampling interval 0.1 / omega_max (L,).
+    """
+
+    rows: NDArray
+    omega: NDArray
+    eta: NDArray
+    eta_rate: NDArray
+    qt: NDArray
+    push: NDArray
+    s: NDArray
+    inv_s: NDArray
+    level: NDArray
+    u: NDArray
+    d: NDArray
+    j: NDArray
+    rate: NDArray
+    h: NDArray
+
+
+class _Lanes:
+    """State of L simultaneous impacts of N stones with up to C contacts each."""
+
+    def __init__(self, g: NDArray, u0: NDArray, e: float) -> None:
+        self.g = g  # (L, C, 2N); zero rows pad lanes with fewer contacts
+        self.h_mat = g @ g.transpose(0, 2, 1)  # (L, C, C), symmetric
+        self.e = e
+        self.hard = 1.0 / (e * e)
+        self.u = u0.copy()
+        lanes, c = g.shape[:2]
+        self.d = np.zeros((lanes, c))
+        self.j = np.zeros((lanes, c))
+        self.peak = np.zeros((lanes, c))
+        w0 = self.rates(self.u, np.arange(lanes))
+        self.mode = np.where(w0 > 0.0, _VIRGIN, _OPEN)
+        self.noise = _NOISE * np.max(np.abs(w0), axis=1, initial=0.0)
+
+    def rates(self, u: NDArray, rows: NDArray) -> NDArray:
+        """Approach rates G u (L', C) of the lanes ``rows`` at velocities ``u`` (L', 2N)."""
+        return (self.g[rows] @ u[:, :, None])[..., 0]
+
+    def level(self, rows: NDArray) -> NDArray:
+        """Overlap of zero force of each contact: the permanent overlap of an unloading one."""
+        return np.where(self.mode[rows] == _ELASTIC, self.peak[rows] * (1.0 - self.e**2), 0.0)
+
+    def guards(self, rows: NDArray, d: NDArray, rate: NDArray) -> NDArray:
+        """(L', ..., C) > 0 where a contact's mode has ended, at overlaps ``d`` and ``rate``.
+
+        A contact closes (open to loading, unloading back to loading) only beyond the rounding
+        noise of the lane's closed form (:data:`_NOISE`); it unloads and peaks exactly at zero.
+        """
+        shape = (len(rows),) + (1,) * (d.ndim - 2) + (d.shape[-1],)
+        mode = self.mode[rows].reshape(shape)
+        peak = self.peak[rows].reshape(shape)
+        noise = self.noise[rows].reshape((len(rows),) + (1,) * (d.ndim - 1))
+        low = peak * (1.0 - self.e**2)
+        virgin = np.maximum(-rate if self.e < 1.0 else -np.inf, -d)
+        elastic = np.maximum(d - peak - noise, low - d)
+        opened = np.where(peak > 0.0, d - low, d) - noise
+        return np.where(mode == _VIRGIN, virgin, np.where(mode == _ELASTIC, elastic, opened))
+
+    def modes(self, rows: NDArray) -> _Modes:
+        """The closed form of the lanes ``rows`` from their current state."""
+        mode = self.mode[rows]
+        s = np.sqrt(np.where(mode == _VIRGIN, 1.0, np.where(mode == _ELASTIC, self.hard, 0.0)))
+        h_mat = self.h_mat[rows]
+        lam, q = np.linalg.eigh(s[:, :, None] * h_mat * s[:, None, :])
+        lam = np.maximum(lam, 0.0)
+        u, d = self.u[rows], self.d[rows]
+        rate = self.rates(u, rows)
+        level = self.level(rows)
+        qt = q.transpose(0, 2, 1)
+        eta = (qt @ (s * (d - level))[:, :, None])[..., 0]
+        eta_rate = (qt @ (s * rate)[:, :, None])[..., 0]
+        h = _SPACING / np.sqrt(lam.max(axis=1))
+        push = (qt * s[:, None, :]) @ h_mat
+        inv_s = 1.0 / np.where(s > 0.0, s, 1.0)
+        j = self.j[rows].copy()
+        return _Modes(
+            rows, np.sqrt(lam), eta, eta_rate, qt, push, s, inv_s, level, u, d, j, rate, h
+        )
+
+    def evaluate(self, m: _Modes, tau: NDArray, full: bool = False):
+        """Overlaps and rates (L', P, C) at times ``tau`` (L', P) after the base of ``m``; with
+        ``full`` also the velocities (L', P, 2N) and impulses (L', P, C).
+
+        With x = omega tau the modal loads are eta cos x + eta' sin(x) / omega, and their first
+        and second integrals use (1 - cos x) / omega^2 (written sin^2 / (1 + cos) where cos > 0,
+        free of cancellation) and tau^3 (x - sin x) / x^3 (:func:`_phi3`); omega = 0 gives the
+        limits tau, tau^2 / 2 and tau^3 / 6.
+        """
+        t = tau[:, :, None]
+        omega = m.omega[:, None, :]
+        x = omega * t
+        sin, cos = np.sin(x), np.cos(x)
+        moving = omega > 0.0
+        w = np.where(moving, omega, 1.0)
+        s1 = np.where(moving, sin / w, t)
+        half = np.where(cos > 0.0, sin * sin / np.maximum(1.0 + cos, 1.0), 1.0 - cos)
+        s2 = np.where(moving, half / (w * w), 0.5 * t * t)
+        s3 = t * t * t * _phi3(x, sin)
+        eta, eta_rate = m.eta[:, None, :], m.eta_rate[:, None, :]
+        c1 = eta * s1 + eta_rate * s2
+        rate = m.rate[:, None, :] - c1 @ m.push
+        loaded = m.level[:, None, :] + ((eta * cos + eta_rate * s1) @ m.qt) * m.inv_s[:, None, :]
+        free = m.d[:, None, :] + m.rate[:, None, :] * t - (eta * s2 + eta_rate * s3) @ m.push
+        d = np.where(m.s[:, None, :] > 0.0, loaded, free)
+        if not full:
+            return d, rate
+        y1 = c1 @ m.qt
+        u = m.u[:, None, :] - (y1 * m.s[:, None, :]) @ self.g[m.rows]
+        return d, rate, u, m.j[:, None, :] + m.s[:, None, :] * y1
+
+    def switch(self, rows: NDArray, ended: NDArray) -> None:
+        """Apply the mode changes ``ended`` (L', C) of the lanes ``rows`` at their state."""
+        mode, peak, d = self.mode[rows], self.peak[rows], self.d[rows]
+        low = peak * (1.0 - self.e**2)
+        virgin, elastic, opened = (ended & (mode == k) for k in (_VIRGIN, _ELASTIC, _OPEN))
+        new_mode, new_peak, new_d = mode.copy(), peak.copy(), d.copy()
+        a = virgin & (d <= 0.0)
+        new_mode[a], new_d[a] = _OPEN, 0.0
+        a = virgin & (d > 0.0)
+        new_mode[a], new_peak[a] = _ELASTIC, d[a]
+        # Closing happens just past the level (see _NOISE): the overlap is kept, so the force
+        # starts continuous from there; unloading and peaks are exact and snap to their level.
+        a = elastic & (d >= peak)
+        new_mode[a] = _VIRGIN
+        a = elastic & (d < peak)
+        new_mode[a], new_d[a] = _OPEN, low[a]
+        a = opened & (peak > 0.0)
+        new_mode[a] = _ELASTIC
+        a = opened & (peak <= 0.0)
+        new_mode[a] = _VIRGIN
+        self.mode[rows], self.peak[rows], self.d[rows] = new_mode, new_peak, new_d
+
+
+def _contacts(p: NDArray, radius: float, tol: float):
+    """Touching pairs of each lane of ``p`` (L, N, 2), in triu order, padded to a common count.
+
+    Returns (first, second, normal, valid): (L, C) indices, (L, C, 2) unit normals, (L, C) flags.
+    """
+    lanes, n = p.shape[:2]
+    first, second = np.triu_indices(n, 1)
+    delta = p[:, second] - p[:, first]
+    dist = np.hypot(delta[..., 0], delta[..., 1])
+    keep = dist <= 2.0 * radius + tol
+    count = keep.sum(axis=1)
+    c = int(count.max(initial=0))
+    # Stable sort puts each lane's contacts first, in triu order.
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :c]
+    valid = np.take_along_axis(keep, order, axis=1)
+    pick = np.take_along_axis(delta, order[..., None], axis=1)
+    length = np.take_along_axis(dist, order, axis=1)
+    normal = np.where(valid[..., None], pick / np.where(valid, length, 1.0)[..., None], 0.0)
+    return first[order], second[order], normal, valid
+
+
+class ClusterBatch(NamedTuple):
+    """Outcomes of L simultaneous impacts of N stones each, contacts padded to C per impact.
+
+    Attributes:
+        velocity: (L, N, 2) velocities after each impact [m/s].
+        first, second: (L, C) the stones (i < j) of each contact, in ``triu`` order.
+        valid: (L, C) False for the padding after an impact's own contacts.
+        normal: (L, C, 2) unit normals from i to j (0 for padding).
+        normal_speed_m_s: (L, C) relative normal speeds before the impact [m/s].
+        impulse_per_mass_m_s: (L, C) impulses per stone mass [m/s].
+        work: (L,) units of work used (see the module docstring).
+        failed: (L,) True where an impact ran out of its budget (its outcome is not valid).
+    """
+
+    velocity: NDArray
+    first: NDArray
+    second: NDArray
+    valid: NDArray
+    normal: NDArray
+    normal_speed_m_s: NDArray
+    impulse_per_mass_m_s: NDArray
+    work: NDArray
+    failed: NDArray
+
+    def impact(self, q: int) -> ClusterImpact:
+        """Impact ``q`` alone, with its own contacts only."""
+        k = self.valid[q]
+        return ClusterImpact(
+            self.velocity[q],
+            np.stack([self.first[q, k], self.second[q, k]], axis=-1),
+            self.normal[q, k],
+            self.normal_speed_m_s[q, k],
+            self.impulse_per_mass_m_s[q, k],
+        )
+
+
+def resolve_clusters(
     position: NDArray,
     velocity: NDArray,
     radius: float,
     restitution: float,
+    budget: ArrayLike,
     tol: float = TOUCH_TOL_M,
+) -> ClusterBatch:
+    """Resolve L simultaneous impacts of N stones each, ``position``/``velocity`` (L, N, 2).
+
+    Inputs must be valid (see :func:`resolve_cluster`). ``budget`` (L,) is each impact's
+    allowance of work units (see the module docstring); an impact that needs more stops there
+    and is flagged ``failed``.
+    """
+    p = np.asarray(position, dtype=float)
+    v0 = np.asarray(velocity, dtype=float)
+    lanes, n = p.shape[:2]
+    budget = np.broadcast_to(np.asarray(budget, dtype=np.int64), (lanes,))
+    first, second, normal, valid = _contacts(p, radius, tol)
+    c = first.shape[1]
+    g = np.zeros((lanes, c, 2 * n))
+    rows, cols = np.nonzero(valid)
+    for axis in (0, 1):
+        g[rows, cols, 2 * first[rows, cols] + axis] = normal[rows, cols, axis]
+        g[rows, cols, 2 * second[rows, cols] + axis] = -normal[rows, cols, axis]
+    u0 = v0.reshape(lanes, 2 * n)
+    e = max(float(restitution), _MIN_RESTITUTION)
+    state = _Lanes(g, u0, e)
+    w0 = state.rates(u0, np.arange(lanes))
+    work = np.zeros(lanes, dtype=np.int64)
+    running = np.ones(lanes, dtype=bool)
+    while True:
+        running &= work <= budget
+        todo = np.flatnonzero(running)
+        if not todo.size:
+            break
+        still = np.all(state.mode[todo] == _OPEN, axis=1)
+        coasting, loaded = todo[still], todo[~still]
+        if coasting.size:
+            _coast(state, coasting, running, work)
+        if loaded.size:
+            _advance(state, state.modes(loaded), budget, work)
+    return ClusterBatch(
+        state.u.reshape(lanes, n, 2), first, second, valid, normal, w0, state.j, work,
+        work > budget,
+    )  # fmt: skip
+
+
+def _coast(state: _Lanes, rows: NDArray, running: NDArray, work: NDArray) -> None:
+    """Every contact open: end the lanes where none approaches; elsewhere let the first
+    closing contact reach its level (free motion, d' = rate constant)."""
+    rate = state.rates(state.u[rows], rows)
+    level = np.where(state.peak[rows] > 0.0, state.peak[rows] * (1.0 - state.e**2), 0.0)
+    closing = rate > 0.0
+    ends = ~np.any(closing, axis=1)
+    running[rows[ends]] = False
+    rows, rate, level, closing = rows[~ends], rate[~ends], level[~ends], closing[~ends]
+    if not rows.size:
+        return
+    wait = np.where(closing, (level - state.d[rows]) / np.where(closing, rate, 1.0), np.inf)
+    q = np.argmin(wait, axis=1)
+    line = np.arange(rows.size)
+    d = state.d[rows] + rate * np.maximum(wait[line, q], 0.0)[:, None]
+    d[line, q] = level[line, q]
+    state.d[rows] = d
+    peak = state.peak[rows, q]
+    state.mode[rows, q] = np.where(peak > 0.0, _ELASTIC, _VIRGIN)
+    work[rows] += 1
+
+
+def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
+    """Advance the lanes of ``m`` to their next contact change and apply it.
+
+    The closed form is sampled every ``h`` in blocks of 32 samples (each block without a change
+    costs one unit of work) until a sample violates a guard; between that sample and the one
+    before, the first violation is located by the Illinois variant of regula falsi on the
+    largest guard (continuous in tau), with a bisection every third step so the bracket at
+    least halves then, to 1e-14 h (the mode change is applied where the force or the approach
+    rate of the changing contact vanishes, so the location error enters the outcome only at
+    second order).
+    """
+    steps = np.arange(1, _SAMPLES + 1)
+    count = len(m.rows)
+    c = m.s.shape[1]
+    base, lo, hi = np.zeros(count), np.zeros(count), np.full(count, np.nan)
+    g_lo, g_hi = np.zeros((count, c)), np.zeros((count, c))
+    from_base = np.zeros(count, dtype=bool)
+    search = np.ones(count, dtype=bool)
+    while np.any(search):
+        k = np.flatnonzero(search)
+        sub = _subset(m, k)
+        tau = base[k, None] + sub.h[:, None] * steps
+        guard = state.guards(sub.rows, *state.evaluate(sub, tau))
+        hit = np.any(guard > 0.0, axis=2)
+        found = np.any(hit, axis=1)
+        first = np.argmax(hit, axis=1)
+        kf, ff = k[found], first[found]
+        hi[kf], g_hi[kf] = tau[found, ff], guard[found, ff]
+        before = np.maximum(ff - 1, 0)
+        lo[kf], g_lo[kf] = tau[found, before], guard[found, before]
+        lo[kf[ff == 0]] = base[kf[ff == 0]]
+        from_base[kf[ff == 0]] = True
+        search[kf] = False
+        kn = k[~found]
+        base[kn] = tau[~found, -1]
+        work[m.rows[kn]] += 1
+        search[kn[work[m.rows[kn]] > budget[m.rows[kn]]]] = False
+    ok = np.flatnonzero(np.isfinite(hi))
+    if not ok.size:
+        return
+    sub = _subset(m, ok)
+    lo, hi, g_lo, g_hi, from_base = lo[ok], hi[ok], g_lo[ok], g_hi[ok], from_base[ok]
+    if np.any(from_base):  # the bracket starts at the base: the guards there
+        k = np.flatnonzero(from_base)
+        part = _subset(sub, k)
+        g_lo[k] = state.guards(part.rows, *state.evaluate(part, lo[k, None]))[:, 0]
+    # 1e-14 h, or a few units of rounding of tau if coarser (tau is counted from the base).
+    tight = np.maximum(1e-14 * sub.h, 8.0 * np.finfo(float).eps * hi)
+    # Or the upper end within 1e-14 of the scale of the change: its state is then that of
+    # the change up to that (an overlap, a rate), whatever the distance in tau.
+    close = _LOCATE_TOL * state.noise[sub.rows] / _NOISE
+    side = np.zeros(len(ok), dtype=int)  # the end kept last time: -1 lo, +1 hi (Illinois)
+    # A bisection whenever the bracket has not halved in _PATIENCE steps keeps the location
+    # bounded (Illinois alone can crawl on a guard as flat as the closing of a far contact).
+    reference, waited = hi - lo, np.zeros(len(ok), dtype=int)
+    for _ in range(_LOCATE_STEPS):
+        k = np.flatnonzero((hi - lo > tight) & (np.max(g_hi, axis=1) > close))
+        if not k.size:
+            break
+        a, b = lo[k], hi[k]
+        # Regula falsi on the guard of the contact most violated at the upper end.
+        q = np.argmax(g_hi[k], axis=1)
+        fa, fb = np.minimum(g_lo[k, q], 0.0), g_hi[k, q]
+        span = fb - fa
+        middle = 0.5 * (a + b)
+        guess = b - fb * (b - a) / np.where(span > 0.0, span, 1.0)
+        slow = waited[k] >= _PATIENCE
+        guess = np.where(~slow & (span > 0.0) & (guess > a) & (guess < b), guess, middle)
+        part = _subset(sub, k)
+        guard = state.guards(part.rows, *state.evaluate(part, guess[:, None]))[:, 0]
+        up = np.any(guard > 0.0, axis=1)
+        # Illinois: halve the values at the end that stays for the second time running.
+        g_lo[k] = np.where((up & (side[k] == 1))[:, None], 0.5 * g_lo[k], g_lo[k])
+        g_hi[k] = np.where((~up & (side[k] == -1))[:, None], 0.5 * g_hi[k], g_hi[k])
+        hi[k] = np.where(up, guess, b)
+        lo[k] = np.where(up, a, guess)
+        g_hi[k] = np.where(up[:, None], guard, g_hi[k])
+        g_lo[k] = np.where(up[:, None], g_lo[k], guard)
+        side[k] = np.where(up, 1, -1)
+        halved = slow | (hi[k] - lo[k] <= 0.5 * reference[k])
+        reference[k] = np.where(halved, hi[k] - lo[k], reference[k])
+        waited[k] = np.where(halved, 0, waited[k] + 1)
+    d, rate, u, j = state.evaluate(sub, hi[:, None], full=True)
+    rows = sub.rows
+    state.u[rows], state.d[rows], state.j[rows] = u[:, 0], d[:, 0], j[:, 0]
+    ended = state.guards(rows, d, rate)[:, 0] > 0.0
+    state.switch(rows, ended)
+    work[rows] += 1
+
+
+def _subset(m: _Modes, k: NDArray) -> _Modes:
+    return _Modes(*(x[k] for x in m))
+
+
+def resolve_cluster(
+    position: ArrayLike,
+    velocity: ArrayLike,
+    radius: float,
+    restitution: float,
+    tol: float = TOUCH_TOL_M,
+    *,
+    max_events: int = DEFAULT_MAX_EVENTS,
 ) -> ClusterImpact:
     """Resolve the simultaneous impact of stones ``position``/``velocity`` (N, 2) [m], [m/s].
 
     Every pair within 2r + ``tol`` is a contact (see the module docstring for the law).
+
+    Args:
+        position: Centres (N, 2) [m], finite.
+        velocity: Velocities (N, 2) [m/s], finite.
+        radius: Stone radius r [m], > 0.
+        restitution: Coefficient of restitution e in [0, 1].
+        tol: Contact tolerance [m], in [0, r].
+        max_events: Budget of work units (contact-set changes) of the impact, an integer >= 1.
+
+    Raises:
+        InvalidParameter: Bad shapes, NaN/inf, or a parameter out of range.
+        OverlappingStones: Two centres closer than 2r - 1e-9 m.
+        EventLimitExceeded: The impact needs more than ``max_events`` units of work.
     """
-    p = np.asarray(position, dtype=float).reshape(-1, 2)
-    v0 = np.asarray(velocity, dtype=float).reshape(-1, 2)
-    if not 0.0 <= restitution <= 1.0:
+    radius = finite("radius", radius)
+    if radius <= 0.0:
+        raise InvalidParameter("radius", radius, "> 0 [m]")
+    e = finite("restitution", restitution)
+    if not 0.0 <= e <= 1.0:
         raise InvalidParameter("restitution", restitution, "a number in [0, 1]")
+    tol = finite("tol", tol)
+    if not 0.0 <= tol <= radius:
+        raise InvalidParameter("tol", tol, f"in [0, {radius:g}] m (at most the radius)")
+    if isinstance(max_events, bool) or not isinstance(max_events, int | np.integer):
+        raise InvalidParameter("max_events", max_events, "an integer >= 1")
+    if max_events < 1:
+        raise InvalidParameter("max_events", max_events, "an integer >= 1")
+    p = _points("position", position)
+    v = _points("velocity", velocity)
+    if v.shape != p.shape:
+        raise InvalidParameter("velocity", f"shape {v.shape}", f"shape {p.shape} (as position)")
     n = len(p)
-    first, second = np.triu_indices(n, 1)
-    d = p[second] - p[first]
-    dist = np.hypot(d[:, 0], d[:, 1])
-    keep = dist <= 2.0 * radius + tol
-    first, second, normal = first[keep], second[keep], d[keep] / dist[keep, None]
-    c = first.size
-    # G maps stacked velocities (2N,) to the contacts' approach rates (C,).
-    g = np.zeros((c, 2 * n))
-    rows = np.arange(c)
-    for axis in (0, 1):
-        g[rows, 2 * first + axis] = normal[:, axis]
-        g[rows, 2 * second + axis] = -normal[:, axis]
-    u0 = v0.reshape(-1)
-    w0 = g @ u0
-    if c == 0:
-        return ClusterImpact(v0.copy(), np.zeros((0, 2), int), normal, w0, np.zeros(0))
-    e = max(float(restitution), _MIN_RESTITUTION)
-    soft, hard = 1.0, 1.0 / (e * e)
-    # State x = [u (2N), d (C), J (C), 1].
-    size = 2 * n + 2 * c + 1
-    iu, idl, ij, one = slice(0, 2 * n), slice(2 * n, 2 * n + c), slice(2 * n + c, 2 * n + 2 * c), -1
-    x = np.zeros(size)
-    x[iu], x[one] = u0, 1.0
-    mode = np.where(w0 > 0.0, _VIRGIN, _OPEN)
-    peak = np.zeros(c)
-
-    def offset() -> NDArray:
-        return np.where(mode == _ELASTIC, peak * (1.0 - e * e), 0.0)
-
-    def matrix() -> tuple[NDArray, float]:
-        k = np.where(mode == _VIRGIN, soft, np.where(mode == _ELASTIC, hard, 0.0))
-        a = np.zeros((size, size))
-        a[idl, iu] = g
-        kg = k[:, None] * np.eye(c)
-        a[iu, idl] = -g.T @ kg
-        a[iu, one] = g.T @ (k * offset())
-        a[ij, idl] = kg
-        a[ij, one] = -k * offset()
-        lam = np.linalg.eigvalsh(g @ g.T * np.sqrt(k)[:, None] * np.sqrt(k)[None, :])
-        return a, float(max(lam.max(), 0.0))
-
-    def guards(y: NDArray) -> NDArray:
-        """(C,) the most violated guard of each contact's mode (> 0: the mode has ended)."""
-        delta, rate = y[idl], g @ y[iu]
-        level = offset()
-        out = np.where(
-            mode == _VIRGIN,
-            np.maximum(-rate if e < 1.0 else -np.inf, -delta),
-            np.where(
-                mode == _ELASTIC,
-                np.maximum(delta - peak, level - delta),
-                np.where(peak > 0.0, delta - peak * (1.0 - e * e), delta),
-            ),
+    if n == 0:
+        return ClusterImpact(
+            np.zeros((0, 2)), np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
         )
-        return out
+    i, j = np.triu_indices(n, 1)
+    gap = np.hypot(*(p[i] - p[j]).T)
+    close = gap < 2.0 * radius - _OVERLAP_TOL_M
+    if np.any(close):
+        q = int(np.argmax(close))
+        raise OverlappingStones(int(i[q]), int(j[q]), float(gap[q]), 2.0 * radius)
+    batch = resolve_clusters(p[None], v[None], radius, e, max_events, tol)
+    if batch.failed[0]:
+        raise EventLimitExceeded(int(max_events), 0.0, 0)
+    return batch.impact(0)
 
-    transitions = 0
-    while True:
-        a, lam = matrix()
-        rate = g @ x[iu]
-        if np.all(mode == _OPEN):
-            level = np.where(peak > 0.0, peak * (1.0 - e * e), 0.0)
-            closing = rate > 0.0
-            if not np.any(closing):
-                break
-            # Free motion: each closing contact reaches its level at (level - delta) / rate.
-            wait = np.where(closing, (level - x[idl]) / np.where(closing, rate, 1.0), np.inf)
-            q = int(np.argmin(wait))
-            x[idl] += rate * max(wait[q], 0.0)
-            x[idl.start + q] = level[q]
-            mode[q] = _ELASTIC if peak[q] > 0.0 else _VIRGIN
-            transitions += 1
-            continue
-        h = 0.1 / np.sqrt(lam)
-        step = expm(a * h)
-        y = step @ x
-        if not np.any(guards(y) > 0.0):
-            x = y
-            continue
-        lo, hi = 0.0, h
-        y_hi = y
-        while hi - lo > 1e-15 * h:
-            mid = 0.5 * (lo + hi)
-            y_mid = expm(a * mid) @ x
-            if np.any(guards(y_mid) > 0.0):
-                hi, y_hi = mid, y_mid
-            else:
-                lo = mid
-        x = y_hi
-        ended = guards(x) > 0.0
-        delta, rate = x[idl], g @ x[iu]
-        for q in np.flatnonzero(ended):
-            k = idl.start + q
-            if mode[q] == _VIRGIN:
-                if delta[q] <= 0.0:
-                    mode[q], x[k] = _OPEN, 0.0
-                else:
-                    peak[q], mode[q] = delta[q], _ELASTIC
-            elif mode[q] == _ELASTIC:
-                if delta[q] >= peak[q]:
-                    mode[q], x[k] = _VIRGIN, peak[q]
-                else:
-                    mode[q], x[k] = _OPEN, peak[q] * (1.0 - e * e)
-            else:
-                if peak[q] > 0.0:
-                    mode[q], x[k] = _ELASTIC, peak[q] * (1.0 - e * e)
-                else:
-                    mode[q], x[k] = _VIRGIN, 0.0
-        transitions += 1
-        if transitions > _MAX_TRANSITIONS:
-            raise RuntimeError("cluster impact did not end (too many contact changes)")
-    return ClusterImpact(x[iu].reshape(n, 2), np.c_[first, second], normal, w0, x[ij].copy())
+
+def _points(name: str, value: ArrayLike) -> NDArray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise InvalidParameter(name, value, "real numbers of shape (N, 2)") from error
+    if array.size == 0:
+        return np.zeros((0, 2))
+    if array.ndim != 2 or array.shape[1] != 2:
+        raise InvalidParameter(name, f"an array of shape {array.shape}", "shape (N, 2)")
+    bad = np.flatnonzero(~np.all(np.isfinite(array), axis=1))
+    if bad.size:
+        q = int(bad[0])
+        raise InvalidParameter(f"{name}[{q}]", tuple(array[q].tolist()), "finite numbers")
+    return array

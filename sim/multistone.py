@@ -23,7 +23,9 @@ m (1 - e^2) w^2 / 4.
 
 Restitution e < 1 can produce an endless sequence of ever smaller impacts in finite time (a
 thrower that keeps pushing the stone it struck: sustained contact, which the impact model does
-not describe); the event cap then raises :class:`robots.errors.EventLimitExceeded`.
+not describe); the event cap then raises :class:`robots.errors.EventLimitExceeded`. The cap
+counts the work inside cluster impacts too (each change of the contact set), so it trips after
+a bounded amount of computation even for a large touching pack.
 
 Out of play: a stone touching a side line (|y| + r >= w/2) or wholly beyond the back line
 (x - r > back line) is removed at that instant, stays where it left and takes no further part.
@@ -181,10 +183,13 @@ def simulate(
     Args:
         positions: Initial centres (M, 2) in [m], sheet frame; stones may touch (distance 2r).
         velocities: Initial velocities (M, 2) in [m/s].
-        sheet, stone: Sheet and stone parameters (the paper's by default).
+        sheet: Sheet parameters (the paper's by default).
+        stone: Stone parameters (the paper's by default).
         teams: Optional label ``"own"``/``"opp"`` per stone, for :meth:`SimulationResult.score`.
         dynamics: Stone motion model; default the straight-line glide of ``stone``.
-        max_events: Cap on event steps; :class:`robots.errors.EventLimitExceeded` beyond it.
+        max_events: Cap on events: event steps plus the units of work of cluster impacts (each
+            change of a cluster's contact set, :mod:`sim.cluster_impact`);
+            :class:`robots.errors.EventLimitExceeded` beyond it, so the work is bounded.
 
     Raises:
         InvalidParameter: Bad shapes, NaN/inf, or a stone out of play at the start (its index
