@@ -150,11 +150,15 @@ def _arm_text(meshes: bool) -> tuple[str, bool, dict[str, float]]:
                 continue
             dae = _resolve_package(mesh.get("filename", ""))
             mesh.set("filename", _obj_for(dae, assimp).as_uri())
-    efforts = {
-        joint.get("name"): float(joint.find("limit").get("effort"))
-        for joint in root.findall("joint")
-        if joint.get("type") in ("revolute", "continuous") and joint.find("limit") is not None
-    }
+    efforts: dict[str, float] = {}
+    for joint in root.findall("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") not in ("revolute", "continuous") or limit is None:
+            continue
+        name, effort = joint.get("name"), limit.get("effort")
+        if name is None or effort is None:
+            raise ModelLoadError(f"{path}: a joint's name or effort limit is missing ({name!r})")
+        efforts[name] = float(effort)
     return ET.tostring(root, encoding="unicode"), assimp is not None, efforts
 
 
@@ -176,11 +180,17 @@ def _base_text(spec: RobotSpec) -> tuple[str, float]:
         cylinder = link.find("collision/geometry/cylinder")
         if cylinder is None:
             raise ModelLoadError(f"{path}: wheel_{name} has no collision cylinder (its radius)")
-        radii.append(float(cylinder.get("radius")))
+        radius = cylinder.get("radius")
+        if radius is None:
+            raise ModelLoadError(f"{path}: wheel_{name}'s collision cylinder has no radius")
+        radii.append(float(radius))
         for collision in link.findall("collision"):
             link.remove(collision)
         origin = joint.find("origin")
-        z = float(origin.get("xyz").split()[2])
+        xyz = None if origin is None else origin.get("xyz")
+        if origin is None or xyz is None:
+            raise ModelLoadError(f"{path}: wheel_{name}_joint has no origin xyz")
+        z = float(xyz.split()[2])
         origin.set("xyz", f"{float(contact[0])!r} {float(contact[1])!r} {z!r}")
     if max(radii) - min(radii) > 1e-12:
         raise ModelLoadError(f"{path}: the four wheels differ in radius: {radii}")

@@ -33,6 +33,7 @@ import numpy as np
 from robots.errors import InvalidParameter, ResourceLimitExceeded
 from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import Trajectory
+from sim.drake._eigen import vec
 from sim.drake.control import DEFAULT_CONTROL, BaseController, ControlParams, base_reference
 from sim.drake.robot import GRIP_HAND_FRAME, RobotScene, build_robot_scene
 from sim.drake.scene import DEFAULT_CONTACT, ContactParams
@@ -158,11 +159,11 @@ def _place(scene: RobotScene, ctx, trajectory: Trajectory, layout, spec, contact
     start = trajectory.sample(trajectory.t[0])
     x, y, psi = start.base_pose[0]
     sink = robot.mass_kg * GRAVITY / (4.0 * contact.ice_stiffness_n_m)
-    X_base = RigidTransform(RollPitchYaw(0.0, 0.0, psi), [x, y, -sink])
+    X_base = RigidTransform(RollPitchYaw(0.0, 0.0, psi), vec([x, y, -sink]))
     plant.SetFreeBodyPose(ctx, robot.base_body, X_base)
     vx, vy, rate = start.base_velocity[0]
     plant.SetFreeBodySpatialVelocity(
-        ctx, robot.base_body, SpatialVelocity([0, 0, rate], [vx, vy, 0])
+        ctx, robot.base_body, SpatialVelocity(vec([0, 0, rate]), vec([vx, vy, 0]))
     )
     for joint, angle, speed in zip(robot.arm_joints, start.arm_q[0], start.arm_dq[0], strict=True):
         joint.set_angle(ctx, angle)
@@ -185,11 +186,13 @@ def _place(scene: RobotScene, ctx, trajectory: Trajectory, layout, spec, contact
     poses = [(handle[0], handle[1], _yaw(X_hand.rotation().matrix()))]
     poses += [(px, py, 0.0) for px, py in layout]
     for body, (px, py, yaw) in zip(scene.stones, poses, strict=True):
-        X = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [px, py, body.rest_height_m])
+        X = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), vec([px, py, body.rest_height_m]))
         plant.SetFreeBodyPose(ctx, body.body, X)
     V_hand = plant.GetFrameByName(GRIP_HAND_FRAME).CalcSpatialVelocityInWorld(ctx)
     v_hand = V_hand.translational()
-    held = SpatialVelocity([0.0, 0.0, V_hand.rotational()[2]], [v_hand[0], v_hand[1], 0.0])
+    held = SpatialVelocity(
+        vec([0.0, 0.0, V_hand.rotational()[2]]), vec([v_hand[0], v_hand[1], 0.0])
+    )
     plant.SetFreeBodySpatialVelocity(ctx, scene.stones[0].body, held)
 
 
@@ -261,7 +264,9 @@ def execute(
             release at ``release_time_s`` > ``t[0]``. The arm at ``t[0]`` must hold the
             handle: handle frame within 1 cm of ``stone_xy[0]`` and 2 cm of the handle height.
         layout_xy: (M, 2) resting stones [m].
-        spec, sheet, stone: Robot, sheet and stone parameters.
+        spec: Robot parameters.
+        sheet: Sheet geometry.
+        stone: Stone parameters (the held one and the resting ones).
         contact: Contact parameters (``time_step_s`` is the largest step).
         control: Gains and limits.
         meshes: Load the arm's visual meshes (needed only for a viewer).
@@ -392,6 +397,7 @@ def execute(
             break
         k += 1
         simulator.AdvanceTo(tau[k])
+    assert release is not None  # n_min > n_push: the loop passed the release step
 
     poses, twists = [], []
     for body in scene.stones:

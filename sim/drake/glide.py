@@ -78,7 +78,8 @@ def planar_states(positions, velocities, rest_height_m: float) -> tuple[np.ndarr
     """Poses (K, 7) and spatial velocities (K, 6) of stones upright at rest height.
 
     Args:
-        positions: (K, 2) centres [m]; velocities: (K, 2) [m/s].
+        positions: (K, 2) centres [m].
+        velocities: (K, 2) centre velocities [m/s].
         rest_height_m: Height of the body origin [m] (``StoneBody.rest_height_m``).
     """
     p = np.asarray(positions, dtype=float).reshape(-1, 2)
@@ -135,7 +136,8 @@ def glide(
             centre), e.g. from :func:`planar_states` or the robot scene's handoff.
         velocities: (K, 6) spatial velocities [wx, wy, wz, vx, vy, vz] in the world.
         t_start_s: Time of the given state [s] (times in the result continue from it).
-        sheet, stone: Sheet and stone parameters.
+        sheet: Sheet geometry (a stone beyond its side or back line is out of play).
+        stone: Stone parameters (radius, mass and friction of every stone).
         contact: Contact and integrator parameters.
         max_time_s: Longest simulated glide [s].
 
@@ -181,11 +183,12 @@ def glide(
     times, states = [], []
     touching = np.zeros(len(pairs[0]), dtype=bool)
     out = np.zeros(k, dtype=bool)
-    record = {"collisions": 0, "min_gap": np.inf}
+    collisions, min_gap = 0, math.inf
     rest_sq = contact.rest_speed_m_s**2
     side_level, back_level = sheet.half_width_m - radius, sheet.back_line_m + radius
 
     def monitor(context):
+        nonlocal collisions, min_gap
         q = plant.GetPositions(ctx).reshape(k, 7)
         v = plant.GetVelocities(ctx).reshape(k, 6)
         times.append(context.get_time())
@@ -193,9 +196,9 @@ def glide(
         if len(pairs[0]):
             d = np.hypot(*(q[pairs[0], 4:6] - q[pairs[1], 4:6]).T)
             now = d < 2.0 * radius
-            record["collisions"] += int(np.count_nonzero(now & ~touching))
+            collisions += int(np.count_nonzero(now & ~touching))
             touching[:] = now
-            record["min_gap"] = min(record["min_gap"], float(d.min()) - 2.0 * radius)
+            min_gap = min(min_gap, float(d.min()) - 2.0 * radius)
         out[:] |= (np.abs(q[:, 5]) >= side_level) | (q[:, 4] > back_level)
         if np.all(out | (np.sum(v[:, 3:5] ** 2, axis=1) < rest_sq)):
             return EventStatus.ReachedTermination(diagram, "all stones at rest")
@@ -209,7 +212,7 @@ def glide(
         raise SimulationFailed("integrator", root.get_time() - t_start_s, max_time_s, str(e)) from e
     if status.reason() != status.ReturnReason.kReachedTerminationCondition:
         raise SimulationFailed("time_limit", max_time_s, max_time_s, "a stone still moves")
-    penetration = max(0.0, -record["min_gap"])
+    penetration = max(0.0, -min_gap)
     if penetration > _MAX_PENETRATION_M:
         raise SimulationFailed("penetration", penetration, _MAX_PENETRATION_M, "stones tunnel")
     t, q = np.array(times), np.array(states)
@@ -223,7 +226,7 @@ def glide(
         final_xy=points,
         in_play=first < 0,
         rest_time_s=float(root.get_time()),
-        collisions=record["collisions"],
+        collisions=collisions,
         max_penetration_m=penetration,
         final_min_gap_m=final_gap,
         max_tilt_rad=float(tilt.max()),

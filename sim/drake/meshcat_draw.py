@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim.drake._eigen import vec
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 from sim.plot import TEAM_COLOURS
 
@@ -16,7 +17,8 @@ __all__ = ["TEAM_RGBA", "start_meshcat", "draw_sheet", "draw_stone", "draw_path"
 
 
 def _rgba(hex_colour: str) -> tuple[float, float, float, float]:
-    return tuple(int(hex_colour[k : k + 2], 16) / 255.0 for k in (1, 3, 5)) + (1.0,)
+    red, green, blue = (int(hex_colour[k : k + 2], 16) / 255.0 for k in (1, 3, 5))
+    return (red, green, blue, 1.0)
 
 
 TEAM_RGBA = {team: _rgba(colour) for team, colour in TEAM_COLOURS.items()}
@@ -47,7 +49,7 @@ def start_meshcat(host: str = "127.0.0.1", port: int = 0, web_url_pattern: str |
 def _pose(x: float, y: float, z: float, yaw: float = 0.0):
     from pydrake.math import RigidTransform, RotationMatrix
 
-    return RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z])
+    return RigidTransform(RotationMatrix.MakeZRotation(yaw), vec([x, y, z]))
 
 
 def _disc(meshcat, path: str, x: float, y: float, radius: float, z: float, rgba) -> None:
@@ -55,7 +57,7 @@ def _disc(meshcat, path: str, x: float, y: float, radius: float, z: float, rgba)
     from pydrake.math import RigidTransform
 
     meshcat.SetObject(path, Cylinder(radius, 0.002), Rgba(*rgba))
-    meshcat.SetTransform(path, RigidTransform([x, y, z]))
+    meshcat.SetTransform(path, RigidTransform(vec([x, y, z])))
 
 
 def draw_sheet(meshcat, sheet: Sheet = PAPER_SHEET) -> None:
@@ -120,7 +122,8 @@ def draw_box(meshcat, path: str, centre, size, rgba, yaw: float = 0.0) -> None:
     from pydrake.geometry import Box, Rgba
 
     meshcat.SetObject(path, Box(*size), Rgba(*rgba))
-    meshcat.SetTransform(path, _pose(*centre, yaw))
+    x, y, z = centre
+    meshcat.SetTransform(path, _pose(x, y, z, yaw))
 
 
 def draw_stone(

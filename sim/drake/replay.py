@@ -16,6 +16,7 @@ import numpy as np
 
 from robots._validate import positive
 from robots.params import PAPER_ROBOT, RobotSpec
+from sim.drake._eigen import vec
 from sim.drake.validate import ValidationReport
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
@@ -43,7 +44,9 @@ def replay_html(
 
     Args:
         report: A validation report (its execution log and glide poses are replayed).
-        spec, sheet, stone: The parameters the report was computed with.
+        spec: The robot parameters the report was computed with.
+        sheet: The sheet the report was computed with.
+        stone: The stone parameters the report was computed with.
         frames_per_second: Frame rate of the recording [1/s].
     """
     from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams
@@ -74,7 +77,7 @@ def replay_html(
     instances = [s.body.model_instance() for s in scene.stones]
     meshcat.SetProperty("/Grid", "visible", False)
     meshcat.SetProperty("/Axes", "visible", False)
-    meshcat.SetCameraPose([1.0, -2.6, 3.2], [6.5, 0.0, 0.0])
+    meshcat.SetCameraPose(vec([1.0, -2.6, 3.2]), vec([6.5, 0.0, 0.0]))
 
     t_first, t_handoff, t_last = float(run.log_t[0]), run.handoff_time_s, float(rest.t[-1])
     frames = np.arange(t_first, t_last + 0.5 / frames_per_second, 1.0 / frames_per_second)

@@ -13,6 +13,7 @@ from typing import Any, NamedTuple
 
 from robots._validate import positive
 from robots.params import PAPER_ROBOT, WHEEL_NAMES, RobotSpec
+from sim.drake._eigen import vec
 from sim.drake.control import DEFAULT_CONTROL, ControlParams
 from sim.drake.scene import (
     DEFAULT_CONTACT,
@@ -87,7 +88,7 @@ def add_robot(
     (arm,) = parser.AddModelsFromString(files.arm_urdf, "urdf")
     base_body = plant.GetBodyByName(BASE_FRAME, base)
     mount = RigidTransform(
-        RollPitchYaw(0.0, 0.0, spec.arm_mount_yaw_rad), list(spec.arm_mount_xyz_m)
+        RollPitchYaw(0.0, 0.0, spec.arm_mount_yaw_rad), vec(spec.arm_mount_xyz_m)
     )
     plant.WeldFrames(base_body.body_frame(), plant.GetFrameByName("base", arm), mount)
     bodies = [plant.get_body(i) for i in plant.GetBodyIndices(base) + plant.GetBodyIndices(arm)]
@@ -170,6 +171,12 @@ def build_robot_scene(
     Args:
         n_stones: Number of stones (>= 1).
         time_step_s: The plant's step [s].
+        spec: Robot parameters (base, arm mount, handle height).
+        sheet: Sheet geometry (the ice and, with ``meshes``, its markings).
+        stone: Stone parameters.
+        contact: Contact parameters of the ice, the wheels and the stones.
+        control: Grip bushing, arm PD gains and wheel torque limit.
+        meshes: Load the arm's visual meshes and the sheet's markings (for a viewer).
         builder: A DiagramBuilder to add to (e.g. with a viewer); a new one by default. The
             diagram is built only if the builder is new.
     """
@@ -210,7 +217,7 @@ def build_robot_scene(
         FixedOffsetFrame(
             "grip_stone",
             stones[0].body.body_frame(),
-            RigidTransform([0.0, 0.0, spec.handle_height_m]),
+            RigidTransform(vec([0.0, 0.0, spec.handle_height_m])),
         )
     )
     k, c = control.grip_stiffness_n_m, control.grip_damping_n_s_m
@@ -218,10 +225,10 @@ def build_robot_scene(
         LinearBushingRollPitchYaw(
             hand,
             held,
-            [0.0, 0.0, control.grip_yaw_stiffness_n_m_rad],
-            [0.0, 0.0, control.grip_yaw_damping_n_m_s_rad],
-            [k, k, 0.0],
-            [c, c, 0.0],
+            vec([0.0, 0.0, control.grip_yaw_stiffness_n_m_rad]),
+            vec([0.0, 0.0, control.grip_yaw_damping_n_m_s_rad]),
+            vec([k, k, 0.0]),
+            vec([c, c, 0.0]),
         )
     )
     gains = PdControllerGains(p=control.arm_kp_n_m_rad, d=control.arm_kd_n_m_s_rad)

@@ -38,6 +38,7 @@ import numpy as np
 from robots._validate import in_range, non_negative, positive
 from robots.errors import InvalidParameter
 from robots.params import StonePayload
+from sim.drake._eigen import vec
 from sim.params import GRAVITY, PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = [
@@ -208,7 +209,7 @@ def add_ice(
     length, half = sheet.length_m, sheet.half_width_m
     plant.RegisterVisualGeometry(
         world,
-        RigidTransform([0.5 * length, 0.0, -0.02]),
+        RigidTransform(vec([0.5 * length, 0.0, -0.02])),
         Box(length, 2.0 * half, 0.02),
         "sheet",
         [0.93, 0.96, 1.0, 1.0],
@@ -220,7 +221,7 @@ def add_ice(
         (0.1 * sheet.house_radius_m, [1.0, 1.0, 1.0, 1.0]),
     )
     for k, (radius, rgba) in enumerate(rings):
-        pose = RigidTransform([sheet.house_center_m, 0.0, -0.008 + 0.002 * k])
+        pose = RigidTransform(vec([sheet.house_center_m, 0.0, -0.008 + 0.002 * k]))
         plant.RegisterVisualGeometry(world, pose, Cylinder(radius, 0.002), f"ring_{k}", rgba)
     lines = {
         "start_line": sheet.start_line_m,
@@ -231,14 +232,14 @@ def add_ice(
     for name, x in lines.items():
         plant.RegisterVisualGeometry(
             world,
-            RigidTransform([x, 0.0, -0.0005]),
+            RigidTransform(vec([x, 0.0, -0.0005])),
             Box(0.02, 2.0 * half, 0.001),
             name,
             [0.2, 0.2, 0.25, 1.0],
         )
     plant.RegisterVisualGeometry(
         world,
-        RigidTransform([0.5 * length, 0.0, -0.0005]),
+        RigidTransform(vec([0.5 * length, 0.0, -0.0005])),
         Box(length, 0.01, 0.001),
         "centre_line",
         [0.2, 0.2, 0.25, 1.0],
@@ -273,7 +274,7 @@ def add_stone(
     if model_instance is None:
         model_instance = plant.AddModelInstance(name)
     inertia = SpatialInertia.SolidCylinderWithMassAboutEnd(
-        stone.mass_kg, radius, height, [0.0, 0.0, 1.0]
+        stone.mass_kg, radius, height, vec([0.0, 0.0, 1.0])
     )
     body = plant.AddRigidBody(name, model_instance, inertia)
     foot = contact_material(
@@ -288,29 +289,29 @@ def add_stone(
         )
     for k in range(n):
         angle = 2.0 * np.pi * (k + 0.5) / n
-        pose = RigidTransform([ring * np.cos(angle), ring * np.sin(angle), r_foot])
+        pose = RigidTransform(vec([ring * np.cos(angle), ring * np.sin(angle), r_foot]))
         plant.RegisterCollisionGeometry(body, pose, Sphere(r_foot), f"foot_{k}", foot)
     side_props = contact_material(params.stone_stiffness_n_m, params.stone_dissipation_s_m, 0.0)
     side = plant.RegisterCollisionGeometry(
-        body, RigidTransform([0.0, 0.0, 0.5 * height]), Sphere(radius), "side", side_props
+        body, RigidTransform(vec([0.0, 0.0, 0.5 * height])), Sphere(radius), "side", side_props
     )
     plant.RegisterVisualGeometry(
         body,
-        RigidTransform([0.0, 0.0, 0.5 * height]),
+        RigidTransform(vec([0.0, 0.0, 0.5 * height])),
         Cylinder(radius, height),
         "granite",
         [0.45, 0.46, 0.5, 1.0],
     )
     plant.RegisterVisualGeometry(
         body,
-        RigidTransform([0.0, 0.0, height + 0.01]),
+        RigidTransform(vec([0.0, 0.0, height + 0.01])),
         Cylinder(0.6 * radius, 0.02),
         "cap",
         list(handle_rgba),
     )
     plant.RegisterVisualGeometry(
         body,
-        RigidTransform([0.02, 0.0, height + 0.035]),
+        RigidTransform(vec([0.02, 0.0, height + 0.035])),
         Box(1.1 * radius, 0.025, 0.02),
         "handle",
         list(handle_rgba),

@@ -170,8 +170,11 @@ def validate(
     Args:
         trajectory: The robot's trajectory with the planned release (``robots.trajectory``).
         stones: (M, 2) resting stones [m], sheet frame.
-        spec, sheet, stone: Robot, sheet and stone parameters.
-        contact, control: Drake contact parameters and executor gains.
+        spec: Robot parameters.
+        sheet: Sheet geometry.
+        stone: Stone parameters (the thrown and the resting stones).
+        contact: Drake contact parameters.
+        control: Executor gains and limits.
         meshes: Load the arm's visual meshes (for a replay).
 
     Raises:
