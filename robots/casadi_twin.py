@@ -114,11 +114,13 @@ class CasadiTwin:
     def _forward(self) -> None:
         """Placements, velocities and (gravity-biased) accelerations of every joint frame."""
         model = self.model
-        self._local = [None] * model.njoints  # parent_M_i
-        self._world = [(ca.SX.eye(3), ca.SX.zeros(3, 1))] + [None] * (model.njoints - 1)
-        self._vel = [sp.zero()] + [None] * (model.njoints - 1)
+        # Indexed by joint; Pinocchio numbers a parent before its children, so appending in
+        # joint order fills them. The universe's parent_M_i (entry 0) is never read.
+        self._local: list[sp.Placement] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]  # parent_M_i
+        self._world: list[sp.Placement] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
+        self._vel: list[sp.Pair] = [sp.zero()]
         gravity = np.asarray(model.gravity.linear).reshape(3, 1)
-        self._acc = [(ca.SX(-gravity), ca.SX.zeros(3, 1))] + [None] * (model.njoints - 1)
+        self._acc: list[sp.Pair] = [(ca.SX(-gravity), ca.SX.zeros(3, 1))]
         for i, (iq, nq, iv, nv, short, axis, s) in enumerate(self._joints, start=1):
             parent = model.parents[i]
             joint_m = _joint_motion(short, axis, self._q[iq : iq + nq])
@@ -134,12 +136,12 @@ class CasadiTwin:
                 ca.mtimes(s_sx[:3, :], self._a[iv : iv + nv]),
                 ca.mtimes(s_sx[3:, :], self._a[iv : iv + nv]),
             )
-            self._local[i] = local
-            self._world[i] = sp.compose(self._world[parent], local)
+            self._local.append(local)
+            self._world.append(sp.compose(self._world[parent], local))
             vel = sp.add(sp.motion_act_inverse(local, self._vel[parent]), v_joint)
-            self._vel[i] = vel
+            self._vel.append(vel)
             acc = sp.add(sp.motion_act_inverse(local, self._acc[parent]), a_joint)
-            self._acc[i] = sp.add(acc, sp.motion_cross_motion(vel, v_joint))
+            self._acc.append(sp.add(acc, sp.motion_cross_motion(vel, v_joint)))
 
     def _frame_index(self, frame: str) -> int:
         if not isinstance(frame, str):
@@ -240,17 +242,17 @@ class CasadiTwin:
                 sp.motion_cross_force(self._vel[i], momentum),
             )
             forces[i] = sp.sub(f, external[i])
-        tau = [None] * len(self._joints)
+        tau_last_first: list[ca.SX] = []
         for i in range(model.njoints - 1, 0, -1):
             *_, s = self._joints[i - 1]
-            tau[i - 1] = ca.mtimes(ca.SX(s).T, ca.vertcat(*forces[i]))
+            tau_last_first.append(ca.mtimes(ca.SX(s).T, ca.vertcat(*forces[i])))
             parent = model.parents[i]
             if parent > 0:
                 forces[parent] = sp.add(forces[parent], sp.force_act(self._local[i], forces[i]))
         return ca.Function(
             "rnea_with_wrenches",
             [self._q, self._v, self._a, wrenches],
-            [ca.vertcat(*tau)],
+            [ca.vertcat(*reversed(tau_last_first))],
             ["q", "v", "a", "wrenches"],
             ["tau"],
         )

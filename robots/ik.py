@@ -212,6 +212,7 @@ def solve_handle_ik(
             arm_v = np.array([model.joints[model.getJointId(n)].idx_v for n in ARM_JOINTS])
             arm = angles_from_q(model, q)[arm_v]
             return IKResult(q, arm, position, rotation, total)
+    assert best is not None  # starts holds GRASP_SEED at least
     raise IKFailed(
         frame, best[1], best[2], total, "the target is out of reach or blocked by joint limits"
     )
