@@ -166,14 +166,14 @@ def sample_part(robot, part, throw: Throw, ts) -> PartSamples:
             taus.append(pin.rnea(model, data, qi, vi, ai, fext))
         else:
             taus.append(pin.rnea(model, data, qi, vi, ai))
-    taus = np.array(taus)
+    tau = np.array(taus)
     return PartSamples(
         ts,
         q,
         dq,
         wheel,
-        _wheel_force_sum(taus[:, :3], robot.contacts_xy),
-        taus[:, 3:],
+        _wheel_force_sum(tau[:, :3], robot.contacts_xy),
+        tau[:, 3:],
         np.array(stone_pts),
         np.array(stone_vel),
     )
@@ -237,7 +237,7 @@ def check_segments(robot, parts, throw: Throw, samples: int) -> PlanCheck:
     ratios = np.zeros(5)
     stone_height, gaps = 0.0, [np.inf]
     e = np.array(throw.velocity) / max(throw.speed, 1e-300)
-    release_xy = None
+    release_xy: np.ndarray | None = None
     bounded = ~robot.arm_continuous
     lower, upper = robot.arm_lower[bounded], robot.arm_upper[bounded]
     mid, half = 0.5 * (lower + upper), 0.5 * (upper - lower)
@@ -263,9 +263,15 @@ def check_segments(robot, parts, throw: Throw, samples: int) -> PlanCheck:
             glide = throw.speed * dt - 0.5 * stone.deceleration_m_s2 * dt * dt
             free_stone = release_xy + np.outer(glide, e)
             gaps.append(float(np.min((free_stone - s.stone_xyz_m[:, :2]) @ e)))
+    assert release_xy is not None  # the push part holds the stone until the release
     heading_err = np.arctan2(v_rel[1], v_rel[0]) - throw.heading
+    traction, wheel_speed, joint_position, joint_velocity, joint_torque = map(float, ratios)
     return PlanCheck(
-        *(float(r) for r in ratios),
+        traction,
+        wheel_speed,
+        joint_position,
+        joint_velocity,
+        joint_torque,
         float(np.hypot(*(release_xy - [throw.x0, throw.y0]))),
         float(abs(np.hypot(v_rel[0], v_rel[1]) - throw.speed)),
         float(abs(np.arctan2(np.sin(heading_err), np.cos(heading_err)))),

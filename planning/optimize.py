@@ -161,9 +161,9 @@ class PushSolution:
     start_state: LineState
     throw_state: LineState
     stats: SolverStats
-    _primal: np.ndarray = field(repr=False, default=None)
-    _dual_g: np.ndarray = field(repr=False, default=None)
-    _dual_x: np.ndarray = field(repr=False, default=None)
+    _primal: np.ndarray | None = field(repr=False, default=None)
+    _dual_g: np.ndarray | None = field(repr=False, default=None)
+    _dual_x: np.ndarray | None = field(repr=False, default=None)
 
 
 class PlanningRobot:
@@ -249,6 +249,9 @@ class PushOptimizer:
         r, stone = self.robot, self.robot.stone
         v, a = ca.SX.sym("v", 3), ca.SX.sym("a", 3)
         fdir = ca.SX.sym("fdir", 2)
+        q: ca.SX | np.ndarray
+        dq: ca.SX | np.ndarray
+        ddq: ca.SX | np.ndarray
         if self._free:
             q, dq, ddq = ca.SX.sym("q", 6), ca.SX.sym("dq", 6), ca.SX.sym("ddq", 6)
             arm_in = [q, dq, ddq]
@@ -322,7 +325,7 @@ class PushOptimizer:
         stone_vel = r.twin.frame_velocity(STONE_FRAME)
         xs = [ca.SX.sym(f"x{k}", nx) for k in range(n + 1)]
         us, g, lbg, ubg = [], [], [], []
-        objective = 0
+        objective: ca.SX | int = 0
 
         def add(expr, lo, hi):
             g.append(expr)
@@ -396,6 +399,7 @@ class PushOptimizer:
 
     def _nlpsol(self, nlp: dict, warm: bool) -> ca.Function:
         o = self.options
+        opts: dict[str, bool | int | float | str | list[bool]]
         if o.solver == "fatrop":
             opts = {
                 "structure_detection": "auto",
@@ -513,6 +517,7 @@ class PushOptimizer:
             warm_start is not None
             and warm_start._primal is not None
             and self.options.solver == "ipopt"
+            and self._solver_warm is not None
         ):
             solver = self._solver_warm
             args.update(

@@ -268,7 +268,11 @@ class ThrowPlanner:
             if i > 0:
                 t = t[1:]
             pose, rate, _, q, dq, _ = part.evaluate(t)
-            times.append(t), poses.append(pose), rates.append(rate), qs.append(q), dqs.append(dq)
+            times.append(t)
+            poses.append(pose)
+            rates.append(rate)
+            qs.append(q)
+            dqs.append(dq)
         model, data = self.robot.held.model, self.robot.held.model.createData()
         frame = model.getFrameId(STONE_FRAME)
         stone_xy = []
@@ -281,8 +285,9 @@ class ThrowPlanner:
         pin.forwardKinematics(model, data, qp, vp)
         pin.updateFramePlacements(model, data)
         vel = pin.getFrameVelocity(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear
+        release_x, release_y = stone_xy[-1]
         release = ReleaseState(
-            *stone_xy[-1], float(np.hypot(*vel[:2])), float(np.arctan2(vel[1], vel[0]))
+            release_x, release_y, float(np.hypot(*vel[:2])), float(np.arctan2(vel[1], vel[0]))
         )
         return Trajectory(
             t=np.concatenate(times),

@@ -639,16 +639,16 @@ def save_plan_file(path: str | os.PathLike, trajectory: Trajectory, meta: dict[s
         raise PlanFileError(_one_line(f"meta is not JSON-serialisable: {e}")) from e
     _parse_meta(text, path)
     r = trajectory.release
-    arrays = {
+    arrays: dict[str, np.ndarray] = {
         "t": trajectory.t,
         "base_pose": trajectory.base_pose,
         "arm_q": trajectory.arm_q,
         "stone_xy": trajectory.stone_xy,
-        "release_time": np.float64(trajectory.release_time_s),
+        "release_time": np.array(trajectory.release_time_s, dtype=np.float64),
         "release_state": np.array([r.x_m, r.y_m, r.speed_m_s, r.heading_rad]),
         "meta": np.array(text),
     }
-    if trajectory.base_velocity is not None:
+    if trajectory.base_velocity is not None and trajectory.arm_dq is not None:  # both or neither
         arrays["base_velocity"] = trajectory.base_velocity
         arrays["arm_dq"] = trajectory.arm_dq
     if trajectory.t.shape[0] > MAX_SAMPLES:
@@ -679,7 +679,7 @@ def _write_atomically(path: str, arrays: dict[str, np.ndarray]) -> None:
         raise PlanFileError(f"cannot write {path!r}: no free temporary name in {folder!r}")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            np.savez_compressed(f, allow_pickle=False, **arrays)
             f.flush()
             os.fsync(f.fileno())
         os.replace(temporary, path)

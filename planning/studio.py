@@ -232,7 +232,8 @@ class Studio:
             exact.append(self._clamp(name, x, low, high, tolerance=0.0))
         for name, value in zip(SLIDERS, exact, strict=True):
             self.meshcat.SetSliderValue(name, value)
-        self._exact = (self._slider_values(), tuple(exact))
+        y0_exact, speed_exact, heading_exact = exact
+        self._exact = (self._slider_values(), (y0_exact, speed_exact, heading_exact))
         return self.poll()
 
     def _slider_values(self) -> tuple[float, float, float]:
@@ -268,7 +269,8 @@ class Studio:
             checked.append(x)
         if reset:
             raw = self._slider_values()
-        return raw, tuple(checked)
+        y0, speed, heading = checked
+        return raw, (y0, speed, heading)
 
     def state(self) -> StudioState:
         """The state shown for the current slider values."""
@@ -301,7 +303,7 @@ class Studio:
                 self._pending.clear()
                 self._state = self._state._replace(message=self._message)
             self._show_status(self._state)
-        return self._state
+        return self.state()
 
     def _show_status(self, state: StudioState) -> None:
         """Meshcat has no text widget: the status is shown as the label of an inert button."""

@@ -27,6 +27,9 @@ HELP = "aim at a target (or take the throw as given) and plan the whole-body thr
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot plan``'s options to ``p``: the throw (``--target`` or ``--y0``, ``--speed``,
+    ``--heading``), the outputs (``--out``, ``--no-html``, ``--html``, ``--plot``), ``--solver``
+    and ``--force``."""
     p.add_argument(
         "--target",
         nargs=2,
@@ -101,7 +104,9 @@ def claim_outputs(
 ) -> PlanOutputs:
     """Claim the plan file, animation and plot of ``--out DIR`` / ``--html`` / ``--plot``
     (``out_html`` False: no animation in DIR)."""
-    plan_file = html_path = plot_path = None
+    plan_file = None
+    html_path: str | pathlib.Path | None = None
+    plot_path: str | pathlib.Path | None = None
     if out:
         folder = outputs.folder(out)
         plan_file = outputs.claim(folder / "plan.npz", "plan file", (".npz",))
@@ -121,6 +126,16 @@ def _state(x: float, y: float, heading: float, speed: float) -> dict[str, float]
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Aim or take the throw of ``args``, plan it and write the claimed outputs.
+
+    Returns:
+        The plan's summary (see :func:`plan_and_write`).
+
+    Raises:
+        UsageError: The throw is given both or neither way, or incompletely.
+        OutputError: An output file cannot be written (or exists, without ``--force``).
+        PlanningFailed: The push optimisation found no plan.
+    """
     throw = _throw(args)
     with Outputs(force=args.force) as outputs:
         paths = claim_outputs(outputs, args.out, args.html, args.plot, not args.no_html)
@@ -232,6 +247,9 @@ def _plot(path, plan, approach, series, throw, target) -> str:
 
 
 def format_text(result: dict) -> str:
+    """The throw and where the stone stops, the solver, the segments' timing, the dense check's
+    limit ratios and release errors, the approach and the files written, from :func:`run`'s
+    ``result``."""
     t, s = result["throw"], result["solver"]
     c, a = result["check"], result["approach"]
     lines = [
