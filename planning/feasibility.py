@@ -171,10 +171,13 @@ def feasible_mask(
     """:func:`check_throw`'s conditions for many throws at once: True where all hold.
 
     Args:
-        x0, y0: Release positions in [m] (arrays, broadcast together with the rest).
+        x0: Release x in [m] (arrays, broadcast together with the rest).
+        y0: Release y in [m].
         speed: Release speeds U0 in [m/s].
         heading: Release headings phi0 in [rad].
-        robot, sheet, stone: As for :func:`check_throw` (no margin).
+        robot: As for :func:`check_throw` (no margin).
+        sheet: As for :func:`check_throw`.
+        stone: As for :func:`check_throw`.
     """
     x0, y0, speed, heading = np.broadcast_arrays(
         *(np.asarray(a, dtype=float) for a in (x0, y0, speed, heading))

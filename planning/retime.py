@@ -182,7 +182,8 @@ def retime_path(
 
     Args:
         waypoints: Joint angles in [rad], shape (W, n), W >= 2, n = ``model.nv``.
-        model, data: Pinocchio model of the arm (fixed base; revolute/continuous joints).
+        model: Pinocchio model of the arm (fixed base; revolute/continuous joints).
+        data: A ``pin.Data`` of ``model``, the workspace of the inverse dynamics (torques).
         limits: Joint velocity, acceleration and torque limits.
         n_grid: Number of TOPPRA stages.
         margin: Initial relative margin from the limits given to TOPPRA, in [0, 0.5).

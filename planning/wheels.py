@@ -22,7 +22,8 @@ def wheel_forces(contacts_xy: np.ndarray, fx, fy, mz) -> tuple[list, list]:
 
     Args:
         contacts_xy: (4, 2) wheel contact points in the base frame [m].
-        fx, fy: Base-axis force [N]; numpy arrays (any shape) or CasADi expressions.
+        fx: Base x-axis force [N]; a numpy array (any shape) or a CasADi expression.
+        fy: Base y-axis force [N], same kind.
         mz: Moment about the vertical [N m], same kind.
     """
     xy = np.asarray(contacts_xy, dtype=float)
@@ -36,7 +37,10 @@ def wheel_force_sum(contacts_xy: np.ndarray, fx, fy, mz, sqrt=np.sqrt, eps: floa
     """sum_i |f_i| [N] of the least-norm split.
 
     Args:
-        contacts_xy, fx, fy, mz: As for :func:`wheel_forces`.
+        contacts_xy: As for :func:`wheel_forces`.
+        fx: As for :func:`wheel_forces`.
+        fy: As for :func:`wheel_forces`.
+        mz: As for :func:`wheel_forces`.
         sqrt: The square root to use (``casadi.sqrt`` for expressions).
         eps: Added under each norm [N^2], sqrt(|f|^2 + eps) >= |f|: a smooth, conservative norm.
     """

@@ -13,6 +13,8 @@ HELP = "throw (x0, y0, speed, heading) for a draw to a target or a hit on a ston
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot aim``'s options to ``p``: ``--target`` (a draw) or ``--hit`` with
+    ``--thrown-goal`` and ``--struck-travel`` (a hit), ``--y0``, ``--stone`` and ``--branch``."""
     p.add_argument("--target", nargs=2, type=real, metavar=("X", "Y"), help="draw to (X, Y) [m]")
     p.add_argument("--y0", type=real, default=0.0, help="release y for a draw [m] (default 0)")
     p.add_argument("--hit", nargs=2, type=real, metavar=("X2", "Y2"), help="stone to strike [m]")
@@ -36,6 +38,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Aim the throw of ``args``: a draw to ``--target`` (eq 20) or a hit on ``--hit`` (eq 21-29).
+
+    Returns:
+        The throw (``x0``, ``y0`` [m], ``speed`` [m/s], ``heading`` [rad]); for a hit also
+        ``branch`` (the geometric solution taken) and ``contact`` (the stones' contact point [m]).
+
+    Raises:
+        UsageError: Neither or both of ``--target`` and ``--hit``, a hit without its goals, or a
+            ``--stone`` off the sheet or overlapping another.
+        InvalidParameter: The target, the release or a stone is off the sheet.
+        UnreachableTarget: No throw makes the hit with the stones given.
+    """
     if (args.target is None) == (args.hit is None):
         raise UsageError("give exactly one of --target X Y or --hit X2 Y2")
     check_stones(args.stone)
@@ -51,6 +65,8 @@ def run(args: argparse.Namespace) -> dict:
 
 
 def format_text(result: dict) -> str:
+    """One line: the release point [m], speed [m/s] and heading [rad] (and a hit's branch and
+    contact point) of :func:`run`'s ``result``."""
     text = (
         f"release at ({result['x0']:.4f}, {result['y0']:.4f}) m, "
         f"speed {result['speed']:.4f} m/s, heading {result['heading']:.6f} rad"

@@ -13,6 +13,8 @@ HELP = "find the throw that scores most against a layout (TEAM own or opp)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot best``'s options to ``p``: the layout (``--stone``), the execution noise
+    (``--speed-noise``, ``--heading-noise``, ``--samples``), ``--seed`` and ``--any-throw``."""
     add_stones(p, "a resting stone")
     p.add_argument(
         "--speed-noise",
@@ -38,6 +40,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Search the throw that scores most against the ``--stone`` layout (:func:`best_shot`).
+
+    Returns:
+        ``throw`` (the best throw), its ``score`` and ``expected_score`` (under the noise), up to
+        five ``alternatives`` with theirs, and ``evaluated`` (throws simulated).
+
+    Raises:
+        UsageError: A ``--stone`` is off the sheet or overlaps another.
+        InvalidParameter: A noise level or ``--samples`` is out of range.
+    """
     options = SearchOptions(
         speed_noise_m_s=args.speed_noise,
         heading_noise_rad=args.heading_noise,
@@ -62,6 +74,8 @@ def run(args: argparse.Namespace) -> dict:
 
 
 def format_text(result: dict) -> str:
+    """One line: the best throw's y0 [m], U0 [m/s] and phi0 [rad], its score and expected score
+    and the number of throws simulated, from :func:`run`'s ``result``."""
     t = result["throw"]
     return (
         f"best throw: y0 = {t['y0']:.4f} m, U0 = {t['speed']:.4f} m/s, "

@@ -34,6 +34,7 @@ DEFAULT_LAYOUT = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot demo``'s options to ``p``: ``--out`` (the output folder) and ``--force``."""
     p.add_argument("--out", default="out", help="output folder (default: out)")
     add_force(p)
 
@@ -43,6 +44,18 @@ def _progress(step: int, message: str) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Search, plan and validate the best shot on :data:`DEFAULT_LAYOUT`; write into ``--out``.
+
+    Returns:
+        The report also written to ``report.json``: the layout, the best throw and its score,
+        the analytic outcome, the plan's and the validation's key figures, the score in Drake,
+        the files written and ``wall_time_s`` [s].
+
+    Raises:
+        OutputError: A file in ``--out`` cannot be written (or exists, without ``--force``).
+        PlanningFailed: The push optimisation found no plan.
+        MissingDependency: Drake is not installed.
+    """
     with Outputs(force=args.force) as outputs:
         out = outputs.folder(args.out)
         files = {
@@ -153,6 +166,8 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> dict:
 
 
 def format_text(result: dict) -> str:
+    """The best shot and its scores (analytic and Drake), the plan's release time and peak
+    traction, Drake's release errors and the files written, from :func:`run`'s ``result``."""
     t = result["best"]["throw"]
     v = result["validation"]
     lines = [

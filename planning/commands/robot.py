@@ -15,6 +15,8 @@ HELP = "describe the robot model (masses, wheels, grasp) and optionally write it
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot robot``'s options to ``p``: ``--html``, the scene's ``--stone`` and
+    ``--force``."""
     p.add_argument(
         "--html",
         metavar="FILE.html",
@@ -25,6 +27,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Describe the paper's robot at the grasp and, with ``--html``, write its meshcat scene.
+
+    Returns:
+        Masses [kg] (total, base, arm, stone, total with the stone), the wheel names and their
+        centres and contact points in the base frame [m], the arm mount, handle and stone centre
+        in the base frame [m], the grasp's arm angles [rad] and position residual [m], ``nq``,
+        ``nv`` and, with ``--html``, ``html`` (its path).
+
+    Raises:
+        UsageError: A ``--stone`` is off the sheet or overlaps another.
+        OutputError: The ``--html`` file cannot be written (or exists, without ``--force``).
+    """
     check_stones(args.stone)
     with Outputs(force=args.force) as outputs:
         html = None if args.html is None else outputs.claim(args.html, "scene", (".html",))
@@ -91,6 +105,8 @@ def _xyz(values: list[float]) -> str:
 
 
 def format_text(result: dict) -> str:
+    """The masses, the model's sizes, the wheel centres, the mount, handle and stone positions
+    [m] and the grasp's arm angles [rad], one item a line, from :func:`run`'s ``result``."""
     lines = [
         f"mass: {result['total_mass_kg']:.3f} kg (base {result['base_mass_kg']:.3f} kg, "
         f"arm {result['arm_mass_kg']:.3f} kg); "

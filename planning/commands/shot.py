@@ -18,6 +18,8 @@ HELP = "simulate one throw from (l_throw, Y0) among the given stones"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot shot``'s options to ``p``: the throw (``--y0``, ``--speed``, ``--heading``),
+    the layout (``--stone``), ``--plot`` and ``--force``."""
     p.add_argument("--y0", type=real, required=True, help="release y on the throw line [m]")
     p.add_argument("--speed", type=real, required=True, help="release speed U0 [m/s]")
     p.add_argument("--heading", type=real, required=True, help="release heading phi0 [rad]")
@@ -27,6 +29,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Simulate the throw of ``args`` from the throw line among the ``--stone`` layout.
+
+    Returns:
+        ``throw``, ``final`` (every stone's rest position [m], the thrown stone first),
+        ``in_play``, ``collisions``, ``rest_time_s`` [s] and, with ``--plot``, ``plot`` (its path).
+
+    Raises:
+        UsageError: A ``--stone`` is off the sheet or overlaps another.
+        OutputError: The ``--plot`` file cannot be written (or exists, without ``--force``).
+        InvalidParameter: The throw is invalid or its release is not in play.
+    """
     check_stones(args.stone)
     with Outputs(force=args.force) as outputs:
         plot = None if args.plot is None else outputs.claim(args.plot, "plot", PLOT_SUFFIXES)
@@ -73,6 +86,8 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
 
 
 def format_text(result: dict) -> str:
+    """The collision count and rest time, then one line per stone (rest position [m], in play or
+    out) and the plot's path, from :func:`run`'s ``result``."""
     lines = [f"{result['collisions']} collision(s); at rest after {result['rest_time_s']:.2f} s"]
     for i, ((x, y), alive) in enumerate(zip(result["final"], result["in_play"], strict=True)):
         who = "thrown" if i == 0 else f"stone {i}"

@@ -12,6 +12,7 @@ HELP = "interactive studio in the browser: sliders y0, U0, phi0 (localhost only,
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot studio``'s options to ``p``: the layout (``--stone``) and ``--duration``."""
     add_stones(p, "a resting stone (default: an embedded layout)")
     p.add_argument(
         "--duration",
@@ -22,6 +23,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Serve the studio on localhost until Ctrl-C (or ``--duration`` [s]); print its address.
+
+    Returns:
+        ``url`` (the studio's address), ``throw`` and ``score``: the sliders' last throw and its
+        score when the studio stopped.
+
+    Raises:
+        UsageError: A ``--stone`` is off the sheet or overlaps another.
+        MissingDependency: Drake is not installed (the studio draws on Drake's meshcat).
+    """
     from planning.studio import DEFAULT_LAYOUT, Studio
 
     check_stones(args.stone)

@@ -14,6 +14,8 @@ HELP = "run a plan file in Drake (push, release, glide, collisions) and compare 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add ``curlbot validate``'s options to ``p``: ``PLAN_FILE``, the layout (``--stone``),
+    ``--html`` and ``--force``."""
     p.add_argument("plan_file", metavar="PLAN_FILE", help="a plan file (.npz) from curlbot plan")
     add_stones(p, "a resting stone")
     p.add_argument(
@@ -43,6 +45,18 @@ def _parameters(meta: dict) -> dict:
 
 
 def run(args: argparse.Namespace) -> dict:
+    """Run ``PLAN_FILE`` in Drake among the ``--stone`` layout (:func:`validate_and_write`).
+
+    Returns:
+        The validation report (:meth:`ValidationReport.as_dict`) and, with ``--html``, ``html``
+        (the replay's path).
+
+    Raises:
+        UsageError: A ``--stone`` is off the sheet or overlaps another.
+        OutputError: The ``--html`` file cannot be written (or exists, without ``--force``).
+        PlanFileError: The plan file is unreadable or invalid.
+        MissingDependency: Drake is not installed.
+    """
     check_stones(args.stone)
     with Outputs(force=args.force) as outputs:
         html = None if args.html is None else outputs.claim(args.html, "replay", (".html",))
@@ -83,6 +97,8 @@ def _xy(points) -> str:
 
 
 def format_text(result: dict) -> str:
+    """The release errors, the rest positions in Drake and in the model, the largest gap [m]
+    between them and the peak traction, from :func:`run`'s ``result``."""
     release = result["release"]
     lines = [
         f"release: speed error {100.0 * release['speed_rel_error']:+.4f} %, "
