@@ -92,7 +92,8 @@ def glide_end(x0, y0, speed, heading, stone: Stone = PAPER_STONE) -> GlideEnd:
     headings.
 
     Args:
-        x0, y0: Release position in [m].
+        x0: Release x in [m].
+        y0: Release y in [m].
         speed: Release speed U_0 in [m/s].
         heading: Release heading phi_0 in [rad].
         stone: Stone parameters (friction and mass give a).
@@ -162,7 +163,8 @@ def collide(v1, v2, normal, restitution: float) -> tuple[np.ndarray, np.ndarray]
     eq 12: |v_2| = V_0 cos phi_0_2 and |v_1| = V_0 |sin phi_0_2|.
 
     Args:
-        v1, v2: (..., 2) velocities before impact in [m/s].
+        v1: (..., 2) velocity of stone 1 before impact in [m/s].
+        v2: (..., 2) velocity of stone 2 before impact in [m/s].
         normal: (..., 2) unit vectors from stone 1 to stone 2.
         restitution: Coefficient of restitution e in [0, 1].
     """

@@ -53,7 +53,7 @@ def draw_sheet(ax, sheet: Sheet = PAPER_SHEET) -> None:
 def draw_stones(
     ax,
     final_xy: np.ndarray,
-    in_play: Sequence[bool],
+    in_play: Sequence[bool] | np.ndarray,
     teams: Sequence[str | None] | None = None,
     paths: Sequence[np.ndarray] = (),
     starts_xy: np.ndarray | None = None,
@@ -95,7 +95,7 @@ def draw_stones(
 def plot_shot(
     path: str,
     final_xy: np.ndarray,
-    in_play: Sequence[bool],
+    in_play: Sequence[bool] | np.ndarray,
     *,
     teams: Sequence[str | None] | None = None,
     paths: Sequence[np.ndarray] = (),

@@ -98,7 +98,8 @@ def plot_plan(
         arm_velocity_limit_rad_s: Their limits [rad/s], shape (6,).
         stone_speed_m_s: The held stone's speed [m/s] at ``t_s``, NaN where it is not held;
             default: finite differences of ``trajectory.stone_xy``.
-        sheet, stone: Sheet geometry; stone radius and deceleration (for the glide).
+        sheet: Sheet geometry.
+        stone: Stone radius and deceleration (for the glide).
         footprint_m: Base outline (length, width) in [m].
         title: Figure title.
     """
@@ -106,6 +107,7 @@ def plot_plan(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.artist import Artist
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Patch
 
@@ -262,7 +264,7 @@ def plot_plan(
         fontsize=7,
     )
 
-    colours = plt.get_cmap("tab10").colors
+    colours = matplotlib.color_sequences["tab10"]
     for j in range(dq.shape[1]):
         jv.plot(t, dq[:, j], color=colours[j], lw=1.1, label=f"joint {j + 1}")
     for lim in np.unique(np.round(dq_limit, 9)):
@@ -278,7 +280,9 @@ def plot_plan(
     jv.set_ylim(-1.25 * dq_limit.max(), 1.25 * dq_limit.max())
     jv.set_ylabel("arm joint velocity [rad/s]")
     jv.set_xlabel("time [s] (0: start of the push)")
-    handles = [Line2D([], [], color=colours[j], label=f"joint {j + 1}") for j in range(dq.shape[1])]
+    handles: list[Artist] = [
+        Line2D([], [], color=colours[j], label=f"joint {j + 1}") for j in range(dq.shape[1])
+    ]
     handles += [Patch(fc=_SEGMENT_COLOURS.get(n, "#eeeeee"), label=n) for n, _, _ in segments]
     handles.append(Line2D([], [], color=_RELEASE, ls="--", label="release"))
     jv.legend(

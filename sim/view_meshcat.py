@@ -129,7 +129,9 @@ class RobotScene:
     def __init__(self, viewer: Any, robot_viewer: Any, robot: Any) -> None:
         self.viewer, self.robot_viewer, self.robot = viewer, robot_viewer, robot
 
-    def show(self, base_pose: Sequence[float], arm_angles_rad: Sequence[float]) -> None:
+    def show(
+        self, base_pose: Sequence[float], arm_angles_rad: Sequence[float] | np.ndarray
+    ) -> None:
         """Place the robot: base (x [m], y [m], heading [rad]) in S and six arm angles [rad]."""
         from robots.angles import q_from_angles
 
@@ -192,8 +194,8 @@ def open_robot_scene(
 
     stones = _check_stones(stones_xy)
     robot = build_robot_model(payload=StonePayload(stone.mass_kg, stone.radius_m, _STONE_HEIGHT_M))
-    if arm_angles_rad is None:
-        arm_angles_rad = grasp_configuration(robot).arm_angles_rad
+    arm: Sequence[float] | np.ndarray
+    arm = grasp_configuration(robot).arm_angles_rad if arm_angles_rad is None else arm_angles_rad
     with contextlib.redirect_stdout(sys.stderr if announce else io.StringIO()):
         viewer = meshcat.Visualizer()  # prints its URL
     scene = None
@@ -207,7 +209,7 @@ def open_robot_scene(
         robot_viewer.loadViewerModel(rootNodeName="curlbot")
         scene = RobotScene(viewer, robot_viewer, robot)
         pose = default_base_pose(sheet) if base_pose is None else base_pose
-        scene.show(pose, arm_angles_rad)
+        scene.show(pose, arm)
         # meshcat's camera orbits the world origin (the near end of the centre line, next to the
         # robot at its default pose); its position is given in three.js axes (y up).
         x, y, z = (finite("camera_position_m", c) for c in camera_position_m)

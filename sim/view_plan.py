@@ -134,7 +134,8 @@ def export_plan_html(
         focus_x_m: Sheet x [m] the camera looks at; default midway between the start of the
             push and the release.
         camera_position_m: Camera position relative to the focus point, in S axes [m].
-        sheet, stone: Sheet and stone (size, deceleration).
+        sheet: Sheet geometry.
+        stone: Stone size and deceleration.
 
     Returns:
         The file written and the number of frames.
