@@ -4,9 +4,10 @@ Each sub-command lives in its own module under :mod:`planning.commands` and defi
 
 * ``NAME`` and ``HELP``: the sub-command's name and one-line help;
 * ``add_arguments(parser)``: its arguments (``--json`` is added for every command);
-* ``run(args) -> dict``: does the work and returns the JSON-serialisable result. With ``--json``
-  the dict is printed as one JSON object on stdout; otherwise ``format_text(result)`` (if the
-  module defines it) or a plain key listing is printed.
+* ``run(args)``: does the work and returns a typed result
+  (:class:`planning.commands._result.CommandResult`): with ``--json`` its ``as_json()`` is
+  printed as one JSON object on stdout, otherwise its ``as_text()``; the exit status is its
+  ``exit_status``.
 
 Errors derived from :class:`robots.errors.CurlbotError` (and argument errors) print one line
 ``error: ...`` on stderr and exit with status 2, without a traceback.
@@ -17,11 +18,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import math
 import sys
 from collections.abc import Sequence
 from typing import Any
 
+from planning.commands._json import json_safe
 from planning.commands._progress import quiet
 from robots._version import __version__
 from robots.errors import CurlbotError
@@ -69,21 +70,19 @@ def _load_commands() -> dict[str, Any]:
     return modules
 
 
-def _json_safe(value: Any) -> Any:
-    """Convert numpy scalars/arrays and tuples to JSON types; refuse NaN and inf."""
-    if hasattr(value, "tolist"):
-        value = value.tolist()
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        raise CurlbotError(f"internal error: non-finite value {value!r} in the result")
-    return value
+class _LegacyResult:
+    """A command result still given as a dict and its ``format_text``."""
 
+    exit_status = 0
 
-def _format_default(result: dict[str, Any]) -> str:
-    return "\n".join(f"{key}: {json.dumps(_json_safe(value))}" for key, value in result.items())
+    def __init__(self, result: dict[str, Any], format_text: Any) -> None:
+        self._result, self._format_text = result, format_text
+
+    def as_json(self) -> dict[str, Any]:
+        return self._result
+
+    def as_text(self) -> str:
+        return str(self._format_text(self._result))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,30 +103,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``curlbot`` console script; returns the exit status."""
+    """Entry point of the ``curlbot`` console script; returns the exit status.
+
+    curlbot's own errors (:class:`robots.errors.CurlbotError`) and the file system's refusals
+    (``OSError``: a disk full, a permission lost after the outputs were checked) print one line
+    ``error: ...`` and return 2. Any other exception is a bug and propagates with its traceback.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     module = args._module
     try:
         with quiet(args.quiet):
-            result = _json_safe(module.run(args))
+            result = module.run(args)
+            if isinstance(result, dict):  # validate's result is a dict until its verdict lands
+                result = _LegacyResult(result, module.format_text)
+            payload = json_safe(result.as_json()) if args.json else None
+            text = None if args.json else result.as_text()
     except CurlbotError as e:
         sys.stderr.write(f"error: {e}\n")
         return 2
-    except (OSError, ValueError) as e:
+    except OSError as e:
         sys.stderr.write(f"error: {e}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("error: interrupted\n")
         return 130
-    if args.json:
-        sys.stdout.write(json.dumps(result) + "\n")
-    else:
-        formatter = getattr(module, "format_text", _format_default)
-        text = formatter(result)
-        if text:
-            sys.stdout.write(text + "\n")
-    return 0
+    if payload is not None:
+        sys.stdout.write(json.dumps(payload) + "\n")
+    elif text:
+        sys.stdout.write(text + "\n")
+    return int(result.exit_status)
 
 
 if __name__ == "__main__":

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
+from typing import Any
 
 from planning.commands._args import add_stones, check_stones, real
 from robots.errors import UsageError
-from sim.inverse import aim_draw, aim_hit
+from sim.inverse import HitSolution, aim_draw, aim_hit
+from sim.throw import Throw
 
 NAME = "aim"
 HELP = "throw (x0, y0, speed, heading) for a draw to a target or a hit on a stone"
@@ -37,7 +40,41 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def run(args: argparse.Namespace) -> dict:
+@dataclass(frozen=True)
+class AimResult:
+    """The throw ``aim`` found; for a hit also the branch taken and the contact point.
+
+    Attributes:
+        throw: The release state.
+        hit: The hit solution (None for a draw).
+    """
+
+    throw: Throw
+    hit: HitSolution | None = None
+    exit_status: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """``x0``, ``y0`` [m], ``speed`` [m/s], ``heading`` [rad]; a hit adds ``branch`` and
+        ``contact`` [m]."""
+        out: dict[str, Any] = dict(self.throw.as_dict())
+        if self.hit is not None:
+            out.update(branch=self.hit.branch, contact=list(self.hit.contact))
+        return out
+
+    def as_text(self) -> str:
+        """One line: the release point, speed and heading (and a hit's branch and contact)."""
+        t = self.throw
+        text = (
+            f"release at ({t.x0:.4f}, {t.y0:.4f}) m, "
+            f"speed {t.speed:.4f} m/s, heading {t.heading:.6f} rad"
+        )
+        if self.hit is not None:
+            x, y = self.hit.contact
+            text += f" ({self.hit.branch} branch, contact at {x:.4f}, {y:.4f} m)"
+        return text
+
+
+def run(args: argparse.Namespace) -> AimResult:
     """Aim the throw of ``args``: a draw to ``--target`` (eq 20) or a hit on ``--hit`` (eq 21-29).
 
     Returns:
@@ -54,24 +91,11 @@ def run(args: argparse.Namespace) -> dict:
         raise UsageError("give exactly one of --target X Y or --hit X2 Y2")
     check_stones(args.stone)
     if args.target is not None:
-        return aim_draw(args.target[0], args.target[1], args.y0).as_dict()
+        return AimResult(aim_draw(args.target[0], args.target[1], args.y0))
     if args.thrown_goal is None or args.struck_travel is None:
         raise UsageError("--hit needs --thrown-goal X1 Y1 and --struck-travel D")
     others = [(s.x, s.y) for s in args.stone]
     hit = aim_hit(
         args.hit, args.thrown_goal, args.struck_travel, others_xy=others, solution=args.branch
     )
-    return {**hit.throw.as_dict(), "branch": hit.branch, "contact": list(hit.contact)}
-
-
-def format_text(result: dict) -> str:
-    """One line: the release point [m], speed [m/s] and heading [rad] (and a hit's branch and
-    contact point) of :func:`run`'s ``result``."""
-    text = (
-        f"release at ({result['x0']:.4f}, {result['y0']:.4f}) m, "
-        f"speed {result['speed']:.4f} m/s, heading {result['heading']:.6f} rad"
-    )
-    if "branch" in result:
-        text += f" ({result['branch']} branch, contact at {result['contact'][0]:.4f}, "
-        text += f"{result['contact'][1]:.4f} m)"
-    return text
+    return AimResult(hit.throw, hit)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
+from typing import Any
 
-from planning.best import SearchOptions, best_shot
+from planning.best import BestShot, SearchOptions, best_shot
 from planning.commands._args import add_stones, check_stones, real
 from planning.commands._progress import progress
 
@@ -39,7 +41,44 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def run(args: argparse.Namespace) -> dict:
+@dataclass(frozen=True)
+class BestResult:
+    """The best-shot search's answer.
+
+    Attributes:
+        best: The best throw, its score and expected score, the runners-up and the count of
+            throws simulated.
+    """
+
+    best: BestShot
+    exit_status: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """``throw``, ``score``, ``expected_score``, up to five ``alternatives`` and
+        ``evaluated``."""
+        b = self.best
+        return {
+            "throw": b.throw.as_dict(),
+            "score": b.score,
+            "expected_score": b.expected_score,
+            "alternatives": [
+                {"throw": c.throw.as_dict(), "score": c.score, "expected_score": c.expected_score}
+                for c in b.alternatives[:5]
+            ],
+            "evaluated": b.evaluated,
+        }
+
+    def as_text(self) -> str:
+        """One line: the best throw, its score and expected score, the throws simulated."""
+        b, t = self.best, self.best.throw
+        return (
+            f"best throw: y0 = {t.y0:.4f} m, U0 = {t.speed:.4f} m/s, "
+            f"phi0 = {t.heading:.5f} rad -> score {b.score:+d} "
+            f"(expected {b.expected_score:+.2f}; {b.evaluated} throws simulated)"
+        )
+
+
+def run(args: argparse.Namespace) -> BestResult:
     """Search the throw that scores most against the ``--stone`` layout (:func:`best_shot`).
 
     Returns:
@@ -61,24 +100,4 @@ def run(args: argparse.Namespace) -> dict:
     progress("best", f"searching the best throw against {len(args.stone)} stone(s){noise}")
     best = best_shot(args.stone, options=options, robot=None if args.any_throw else "paper")
     progress("best", f"{best.evaluated} throws simulated")
-    return {
-        "throw": best.throw.as_dict(),
-        "score": best.score,
-        "expected_score": best.expected_score,
-        "alternatives": [
-            {"throw": c.throw.as_dict(), "score": c.score, "expected_score": c.expected_score}
-            for c in best.alternatives[:5]
-        ],
-        "evaluated": best.evaluated,
-    }
-
-
-def format_text(result: dict) -> str:
-    """One line: the best throw's y0 [m], U0 [m/s] and phi0 [rad], its score and expected score
-    and the number of throws simulated, from :func:`run`'s ``result``."""
-    t = result["throw"]
-    return (
-        f"best throw: y0 = {t['y0']:.4f} m, U0 = {t['speed']:.4f} m/s, "
-        f"phi0 = {t['heading']:.5f} rad -> score {result['score']:+d} "
-        f"(expected {result['expected_score']:+.2f}; {result['evaluated']} throws simulated)"
-    )
+    return BestResult(best)

@@ -15,12 +15,18 @@ import argparse
 import json
 import pathlib
 import time
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from planning.best import BestShot
 from planning.commands._args import add_force
+from planning.commands._json import json_safe
 from planning.commands._progress import progress
+from planning.commands.plan import PlanResult
 from planning.outputs import Outputs
+from sim.multistone import SimulationResult
 
 NAME = "demo"
 HELP = "search, plan and validate the best shot on an embedded layout; write a report"
@@ -43,7 +49,7 @@ def _progress(step: int, message: str) -> None:
     progress(f"demo {step}/4", message)
 
 
-def run(args: argparse.Namespace) -> dict:
+def run(args: argparse.Namespace) -> DemoResult:
     """Search, plan and validate the best shot on :data:`DEFAULT_LAYOUT`; write into ``--out``.
 
     Returns:
@@ -66,12 +72,14 @@ def run(args: argparse.Namespace) -> dict:
         from planning.commands import plan as plan_command
 
         plan_paths = plan_command.claim_outputs(outputs, str(out), None, None)
-        report = _demo(outputs, files, plan_paths)
+        result = _demo(outputs, files, plan_paths)
+        report = json.dumps(json_safe(result.as_json()), indent=2) + "\n"
+        outputs.stage(files["report"]).write_text(report)
         outputs.commit()
-    return report
+    return result
 
 
-def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> dict:
+def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoResult:
     from planning.best import best_shot
     from planning.commands import plan as plan_command
     from planning.commands import validate as validate_command
@@ -117,68 +125,118 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> dict:
             f"phi0 = {throw.heading:.4f} rad; score {best.score:+d}"
         ),
     )
-    report = {
-        "layout": [list(s) for s in DEFAULT_LAYOUT],
-        "best": {"throw": throw.as_dict(), "score": best.score, "evaluated": best.evaluated},
-        "analytic": {
-            "final": result.final_xy.tolist(),
-            "in_play": [bool(b) for b in result.in_play],
-            "collisions": result.collisions,
-        },
-        "plan": {
-            k: planned[k]
-            for k in (
-                "start_state",
-                "throw_state",
-                "solver",
-                "release_time_s",
-                "max_traction_ratio",
-                "max_wheel_speed_m_s",
-                "check",
-            )
-        },
-        "validation": {
-            k: validated[k]
-            for k in (
-                "release",
-                "final_drake",
-                "final_analytic",
-                "final_planned",
-                "max_final_error_m",
-                "max_planned_gap_m",
-                "peak_traction_ratio",
-                "wall_time_s",
-            )
-        },
-        "drake_score": drake_score,
-        "files": {
-            "report": str(files["report"]),
-            "plan_file": planned["plan_file"],
-            "plan_html": planned["html"],
-            "plan_plot": planned["plot"],
-            "drake_html": validated["html"],
-            "sheet_plot": str(files["sheet_plot"]),
-        },
-        "wall_time_s": time.perf_counter() - wall,
-    }
-    outputs.stage(files["report"]).write_text(json.dumps(report, indent=2) + "\n")
-    return report
+    return DemoResult(
+        best=best,
+        analytic=result,
+        planned=planned,
+        validation=validated,
+        drake_score=drake_score,
+        report_path=files["report"],
+        sheet_plot=files["sheet_plot"],
+        wall_time_s=time.perf_counter() - wall,
+    )
 
 
-def format_text(result: dict) -> str:
-    """The best shot and its scores (analytic and Drake), the plan's release time and peak
-    traction, Drake's release errors and the files written, from :func:`run`'s ``result``."""
-    t = result["best"]["throw"]
-    v = result["validation"]
-    lines = [
-        f"best shot: y0 = {t['y0']:.4f} m, U0 = {t['speed']:.4f} m/s, phi0 = {t['heading']:.5f} "
-        f"rad -> score {result['best']['score']:+d} (analytic), {result['drake_score']:+d} (Drake)",
-        f"plan: release at t = {result['plan']['release_time_s']:.2f} s, peak traction "
-        f"{result['plan']['max_traction_ratio']:.3f} of the limit",
-        f"Drake: release speed error {100 * v['release']['speed_rel_error']:+.3f} %, heading "
-        f"error {v['release']['heading_error_rad']:+.1e} rad; rest positions within "
-        f"{v['max_final_error_m'] * 100:.1f} cm of the model from Drake's release",
-        f"done in {result['wall_time_s']:.1f} s; files:",
-    ]
-    lines += [f"  {k:10s} {p}" for k, p in result["files"].items()]
-    return "\n".join(lines)
+_PLAN_KEYS = (
+    "start_state",
+    "throw_state",
+    "solver",
+    "release_time_s",
+    "max_traction_ratio",
+    "max_wheel_speed_m_s",
+    "check",
+)
+_VALIDATION_KEYS = (
+    "release",
+    "final_drake",
+    "final_analytic",
+    "final_planned",
+    "max_final_error_m",
+    "max_planned_gap_m",
+    "peak_traction_ratio",
+    "wall_time_s",
+)
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """The main job's outcome: the best shot, its plan, Drake's run of it and the files.
+
+    Attributes:
+        best: The best-shot search's answer.
+        analytic: The exact simulation of the best throw among the layout.
+        planned: The plan of that throw (with the plan file, animation and plot).
+        validation: Drake's report of the plan's run among the stones (``validate --json``).
+        drake_score: The end's score from Drake's rest positions.
+        report_path, sheet_plot: The report and the sheet plot written.
+        wall_time_s: Wall-clock time of the whole job [s].
+    """
+
+    best: BestShot
+    analytic: SimulationResult
+    planned: PlanResult
+    validation: dict[str, Any]
+    drake_score: int
+    report_path: pathlib.Path
+    sheet_plot: pathlib.Path
+    wall_time_s: float
+    exit_status: int = 0
+
+    @property
+    def files(self) -> dict[str, str | None]:
+        """Every file written, by role (final paths)."""
+        plan_files = self.planned.files
+        return {
+            "report": str(self.report_path),
+            "plan_file": _path(plan_files.plan_file),
+            "plan_html": _path(plan_files.html),
+            "plan_plot": _path(plan_files.plot),
+            "drake_html": self.validation.get("html"),
+            "sheet_plot": str(self.sheet_plot),
+        }
+
+    def as_json(self) -> dict[str, Any]:
+        """The report: layout, best throw and score, analytic outcome, the plan's and the
+        validation's key figures, the score in Drake, the files and the wall time."""
+        plan = self.planned.as_json()
+        throw = self.best.throw
+        return {
+            "layout": [list(s) for s in DEFAULT_LAYOUT],
+            "best": {
+                "throw": throw.as_dict(),
+                "score": self.best.score,
+                "evaluated": self.best.evaluated,
+            },
+            "analytic": {
+                "final": self.analytic.final_xy.tolist(),
+                "in_play": [bool(b) for b in self.analytic.in_play],
+                "collisions": self.analytic.collisions,
+            },
+            "plan": {k: plan[k] for k in _PLAN_KEYS},
+            "validation": {k: self.validation[k] for k in _VALIDATION_KEYS},
+            "drake_score": self.drake_score,
+            "files": self.files,
+            "wall_time_s": self.wall_time_s,
+        }
+
+    def as_text(self) -> str:
+        """The best shot and its scores (analytic and Drake), the plan's release time and peak
+        traction, Drake's release errors and the files written."""
+        t, v = self.best.throw, self.validation
+        check = self.planned.check
+        lines = [
+            f"best shot: y0 = {t.y0:.4f} m, U0 = {t.speed:.4f} m/s, phi0 = {t.heading:.5f} "
+            f"rad -> score {self.best.score:+d} (analytic), {self.drake_score:+d} (Drake)",
+            f"plan: release at t = {self.planned.plan.release_time_s:.2f} s, peak traction "
+            f"{check.traction_ratio:.3f} of the limit",
+            f"Drake: release speed error {100 * v['release']['speed_rel_error']:+.3f} %, heading "
+            f"error {v['release']['heading_error_rad']:+.1e} rad; rest positions within "
+            f"{v['max_final_error_m'] * 100:.1f} cm of the model from Drake's release",
+            f"done in {self.wall_time_s:.1f} s; files:",
+        ]
+        lines += [f"  {k:10s} {p}" for k, p in self.files.items()]
+        return "\n".join(lines)
+
+
+def _path(path: pathlib.Path | None) -> str | None:
+    return None if path is None else str(path)

@@ -13,7 +13,8 @@ from __future__ import annotations
 import argparse
 import pathlib
 import time
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -21,6 +22,11 @@ from planning.commands._args import PLOT_SUFFIXES, add_force, real
 from planning.commands._progress import progress
 from planning.outputs import Outputs
 from robots.errors import UsageError
+from sim.throw import Throw
+
+if TYPE_CHECKING:
+    from planning.plan import PlanCheck, ThrowPlan
+    from planning.retime import RetimedSegment
 
 NAME = "plan"
 HELP = "aim at a target (or take the throw as given) and plan the whole-body throw"
@@ -125,7 +131,7 @@ def _state(x: float, y: float, heading: float, speed: float) -> dict[str, float]
     return {"x": x, "y": y, "heading": heading, "speed": speed}
 
 
-def run(args: argparse.Namespace) -> dict:
+def run(args: argparse.Namespace) -> PlanResult:
     """Aim or take the throw of ``args``, plan it and write the claimed outputs.
 
     Returns:
@@ -144,13 +150,120 @@ def run(args: argparse.Namespace) -> dict:
     return result
 
 
+@dataclass(frozen=True)
+class PlanResult:
+    """A planned throw with its dense check, the arm's approach and the files written.
+
+    Attributes:
+        throw: The release the plan reaches.
+        target: The draw's target (x, y) [m], if the throw was aimed at one.
+        plan: The whole-body plan.
+        check: Its dense check (largest ratio to each limit, release errors).
+        approach: The arm-only approach from home to the grasp (before t = 0).
+        approach_traction_ratio: Largest traction ratio during the approach.
+        wheel_speed_limit_m_s: The wheel-speed limit the check measured against [m/s].
+        stone_rest_xy: Where the released stone stops on an empty sheet [m].
+        files: The files written (final paths; None where not written).
+        html_frames: Frames of the animation, if written.
+        wall_time_s: Wall-clock time of the command's work [s].
+    """
+
+    throw: Throw
+    target: tuple[float, float] | None
+    plan: ThrowPlan
+    check: PlanCheck
+    approach: RetimedSegment
+    approach_traction_ratio: float
+    wheel_speed_limit_m_s: float
+    stone_rest_xy: tuple[float, float]
+    files: PlanOutputs
+    html_frames: int | None
+    wall_time_s: float
+    exit_status: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """The fields of the plan contract (docs/design.md, section 8) and the details."""
+        throw, plan, check, approach = self.throw, self.plan, self.check, self.approach
+        rel = plan.release
+        spec_v_max = self.wheel_speed_limit_m_s
+        out: dict[str, Any] = {
+            "throw": {**_state(throw.x0, throw.y0, throw.heading, throw.speed), **throw.as_dict()},
+            "target": None if self.target is None else list(self.target),
+            "start_state": plan.start_state.as_dict(),
+            "throw_state": plan.throw_state.as_dict(),
+            "release": _state(rel.x_m, rel.y_m, rel.heading_rad, rel.speed_m_s),
+            "stone_rest_xy": list(self.stone_rest_xy),
+            "solver": plan.solver.as_dict(),
+            "release_time_s": plan.release_time_s,
+            "duration_s": plan.trajectory.duration_s,
+            "segments": [{"name": n, "start_s": a, "end_s": b} for n, a, b in plan.segments],
+            "max_traction_ratio": check.traction_ratio,
+            "max_wheel_speed_m_s": check.wheel_speed_ratio * spec_v_max,
+            "check": {**check._asdict(), "max_ratio": check.max_ratio},
+            "approach": {
+                "start_s": -approach.duration_s,
+                "duration_s": approach.duration_s,
+                "ratios": approach.ratios._asdict(),
+                "max_traction_ratio": self.approach_traction_ratio,
+                "home_arm_angles_rad": approach.q[0].tolist(),
+            },
+            "plan_file": _path(self.files.plan_file),
+            "html": _path(self.files.html),
+            "plot": _path(self.files.plot),
+            "wall_time_s": self.wall_time_s,
+        }
+        if self.html_frames is not None:
+            out["html_frames"] = self.html_frames
+        return out
+
+    def as_text(self) -> str:
+        """The throw and where the stone stops, the solver, the segments' timing, the dense
+        check's limit ratios and release errors, the approach and the files written."""
+        t, plan, c, a = self.throw, self.plan, self.check, self.approach
+        s = plan.solver
+        v_max = self.wheel_speed_limit_m_s
+        lines = [
+            f"throw: release at ({t.x0:.3f}, {t.y0:.3f}) m, U0 = {t.speed:.4f} m/s, "
+            f"phi0 = {t.heading:.5f} rad; the stone stops at ({self.stone_rest_xy[0]:.3f}, "
+            f"{self.stone_rest_xy[1]:.3f}) m",
+            f"solver: {s.solver} {'converged' if s.success else 'FAILED'} in {s.iterations} "
+            f"iterations, {s.solve_time_s:.3f} s",
+            f"release at t = {plan.release_time_s:.3f} s; plan ends at "
+            f"t = {plan.segments[-1][2]:.3f} s ("
+            + ", ".join(f"{name} {end - start:.2f} s" for name, start, end in plan.segments)
+            + ")",
+            f"limits (largest ratio on the dense check): traction (planned total wheel force / "
+            f"F_m_h) {c.traction_ratio:.4f}, wheel speed {c.wheel_speed_ratio:.4f} "
+            f"({c.wheel_speed_ratio * v_max:.3f} m/s), joint position "
+            f"{c.joint_position_ratio:.4f}, velocity {c.joint_velocity_ratio:.4f}, torque "
+            f"{c.joint_torque_ratio:.4f}",
+            f"release errors: position {c.release_position_error_m:.2e} m, speed "
+            f"{c.release_speed_error_m_s:.2e} m/s, heading {c.release_heading_error_rad:.2e} rad",
+            f"approach: {a.duration_s:.3f} s before the push; ratios velocity "
+            f"{a.ratios.velocity:.4f}, acceleration {a.ratios.acceleration:.4f}, torque "
+            f"{a.ratios.torque:.4f}, traction {self.approach_traction_ratio:.4f}",
+        ]
+        for label, path in (
+            ("plan file", self.files.plan_file),
+            ("html", self.files.html),
+            ("plot", self.files.plot),
+        ):
+            if path is not None:
+                lines.append(f"{label}: {path}")
+        return "\n".join(lines)
+
+
+def _path(path: pathlib.Path | None) -> str | None:
+    return None if path is None else str(path)
+
+
 def plan_and_write(
-    throw,
+    throw: Throw,
     outputs: Outputs,
     paths: PlanOutputs,
     solver: str = "ipopt",
     target: tuple[float, float] | None = None,
-) -> dict:
+) -> PlanResult:
     """Plan ``throw``, check it, and stage the claimed files in ``outputs`` (not committed)."""
     wall = time.perf_counter()
     from planning.approach import approach_segment
@@ -169,43 +282,15 @@ def plan_and_write(
     approach = approach_segment()
     series = plan.series(approach=approach)
     approach_traction = float(np.max(series.traction_ratio[series.segment == 0]))
-
     rel = plan.release
     rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad)
-    spec_v_max = series.wheel_speed_limit_m_s
-    result = {
-        "throw": {**_state(throw.x0, throw.y0, throw.heading, throw.speed), **throw.as_dict()},
-        "target": None if target is None else list(target),
-        "start_state": plan.start_state.as_dict(),
-        "throw_state": plan.throw_state.as_dict(),
-        "release": _state(rel.x_m, rel.y_m, rel.heading_rad, rel.speed_m_s),
-        "stone_rest_xy": [float(rest[0]), float(rest[1])],
-        "solver": plan.solver.as_dict(),
-        "release_time_s": plan.release_time_s,
-        "duration_s": plan.trajectory.duration_s,
-        "segments": [{"name": n, "start_s": a, "end_s": b} for n, a, b in plan.segments],
-        "max_traction_ratio": check.traction_ratio,
-        "max_wheel_speed_m_s": check.wheel_speed_ratio * spec_v_max,
-        "check": {**check._asdict(), "max_ratio": check.max_ratio},
-        "approach": {
-            "start_s": -approach.duration_s,
-            "duration_s": approach.duration_s,
-            "ratios": approach.ratios._asdict(),
-            "max_traction_ratio": approach_traction,
-            "home_arm_angles_rad": approach.q[0].tolist(),
-        },
-        "plan_file": None,
-        "html": None,
-        "plot": None,
-    }
     if paths.plan_file is not None:
         _progress(f"writing the plan file {paths.plan_file}")
         plan.save(outputs.stage(paths.plan_file))
-        result["plan_file"] = str(paths.plan_file)
     if paths.plot is not None:
         _progress(f"drawing {paths.plot}")
         _plot(outputs.stage(paths.plot), plan, approach, series, throw, target)
-        result["plot"] = str(paths.plot)
+    frames = None
     if paths.html is not None:
         _progress(f"writing the meshcat animation {paths.html} (about 20 MB)")
         from sim.view_plan import export_plan_html
@@ -216,10 +301,20 @@ def plan_and_write(
             approach_t_s=approach.t - approach.duration_s,
             approach_arm_q=approach.q,
         )
-        result["html"] = str(paths.html)
-        result["html_frames"] = anim.frames
-    result["wall_time_s"] = time.perf_counter() - wall
-    return result
+        frames = anim.frames
+    return PlanResult(
+        throw=throw,
+        target=target,
+        plan=plan,
+        check=check,
+        approach=approach,
+        approach_traction_ratio=approach_traction,
+        wheel_speed_limit_m_s=float(series.wheel_speed_limit_m_s),
+        stone_rest_xy=(float(rest[0]), float(rest[1])),
+        files=paths,
+        html_frames=frames,
+        wall_time_s=time.perf_counter() - wall,
+    )
 
 
 def _plot(path, plan, approach, series, throw, target) -> str:
@@ -244,36 +339,3 @@ def _plot(path, plan, approach, series, throw, target) -> str:
         stone_speed_m_s=np.where(series.held, series.stone_speed_m_s, np.nan),
         title=title,
     )
-
-
-def format_text(result: dict) -> str:
-    """The throw and where the stone stops, the solver, the segments' timing, the dense check's
-    limit ratios and release errors, the approach and the files written, from :func:`run`'s
-    ``result``."""
-    t, s = result["throw"], result["solver"]
-    c, a = result["check"], result["approach"]
-    lines = [
-        f"throw: release at ({t['x0']:.3f}, {t['y0']:.3f}) m, U0 = {t['speed']:.4f} m/s, "
-        f"phi0 = {t['heading']:.5f} rad; the stone stops at ({result['stone_rest_xy'][0]:.3f}, "
-        f"{result['stone_rest_xy'][1]:.3f}) m",
-        f"solver: {s['solver']} {'converged' if s['success'] else 'FAILED'} in {s['iterations']} "
-        f"iterations, {s['solve_time_s']:.3f} s",
-        f"release at t = {result['release_time_s']:.3f} s; plan ends at "
-        f"t = {result['segments'][-1]['end_s']:.3f} s ("
-        + ", ".join(f"{g['name']} {g['end_s'] - g['start_s']:.2f} s" for g in result["segments"])
-        + ")",
-        f"limits (largest ratio on the dense check): traction (planned total wheel force / "
-        f"F_m_h) {c['traction_ratio']:.4f}, wheel speed "
-        f"{c['wheel_speed_ratio']:.4f} ({result['max_wheel_speed_m_s']:.3f} m/s), joint position "
-        f"{c['joint_position_ratio']:.4f}, velocity {c['joint_velocity_ratio']:.4f}, torque "
-        f"{c['joint_torque_ratio']:.4f}",
-        f"release errors: position {c['release_position_error_m']:.2e} m, speed "
-        f"{c['release_speed_error_m_s']:.2e} m/s, heading {c['release_heading_error_rad']:.2e} rad",
-        f"approach: {a['duration_s']:.3f} s before the push; ratios velocity "
-        f"{a['ratios']['velocity']:.4f}, acceleration {a['ratios']['acceleration']:.4f}, torque "
-        f"{a['ratios']['torque']:.4f}, traction {a['max_traction_ratio']:.4f}",
-    ]
-    for key in ("plan_file", "html", "plot"):
-        if result[key]:
-            lines.append(f"{key.replace('_', ' ')}: {result[key]}")
-    return "\n".join(lines)

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from planning.commands._args import PLOT_SUFFIXES, add_force, add_stones, check_stones, real
 from planning.outputs import Outputs
 from sim.inverse import check_in_play
+from sim.multistone import SimulationResult
 from sim.params import PAPER_SHEET, PAPER_STONE
 from sim.throw import Throw
 
@@ -28,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_force(p)
 
 
-def run(args: argparse.Namespace) -> dict:
+def run(args: argparse.Namespace) -> ShotResult:
     """Simulate the throw of ``args`` from the throw line among the ``--stone`` layout.
 
     Returns:
@@ -48,20 +51,55 @@ def run(args: argparse.Namespace) -> dict:
     return result
 
 
-def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None) -> dict:
+@dataclass(frozen=True)
+class ShotResult:
+    """One simulated throw among the given stones.
+
+    Attributes:
+        throw: The throw simulated.
+        result: The exact simulation (thrown stone first, then the stones as given).
+        plot: The sheet plot written, if any.
+    """
+
+    throw: Throw
+    result: SimulationResult
+    plot: pathlib.Path | None = None
+    exit_status: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """``throw``, ``final`` [m], ``in_play``, ``collisions``, ``rest_time_s`` [s] and, with a
+        plot, ``plot``."""
+        r = self.result
+        out: dict[str, Any] = {
+            "throw": self.throw.as_dict(),
+            "final": r.final_xy.tolist(),
+            "in_play": [bool(b) for b in r.in_play],
+            "collisions": len(r.events),
+            "rest_time_s": float(r.rest_time_s),
+        }
+        if self.plot is not None:
+            out["plot"] = str(self.plot)
+        return out
+
+    def as_text(self) -> str:
+        """The collision count and rest time, one line per stone, and the plot's path."""
+        r = self.result
+        lines = [f"{len(r.events)} collision(s); at rest after {float(r.rest_time_s):.2f} s"]
+        for i, ((x, y), alive) in enumerate(zip(r.final_xy, r.in_play, strict=True)):
+            who = "thrown" if i == 0 else f"stone {i}"
+            lines.append(f"  {who:8s} ({x:.4f}, {y:.4f}) m {'in play' if alive else 'OUT'}")
+        if self.plot is not None:
+            lines.append(f"plot: {self.plot}")
+        return "\n".join(lines)
+
+
+def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None) -> ShotResult:
     from sim.multistone import simulate_throw
 
     throw = Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading)
     check_in_play("release (--y0)", throw.x0, throw.y0, PAPER_SHEET, PAPER_STONE)
     layout = np.array([(s.x, s.y) for s in args.stone], dtype=float).reshape(-1, 2)
     result = simulate_throw(throw, layout)
-    out = {
-        "throw": throw.as_dict(),
-        "final": result.final_xy.tolist(),
-        "in_play": [bool(b) for b in result.in_play],
-        "collisions": len(result.events),
-        "rest_time_s": float(result.rest_time_s),
-    }
     if plot is not None:
         from sim.plot import plot_shot
 
@@ -76,22 +114,9 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
             str(outputs.stage(plot)),
             result.final_xy,
             result.in_play,
-            teams=["own"] + ["opp"] * len(layout),
+            teams=["own"] + [s.team for s in args.stone],
             paths=[samples[:, i] for i in range(samples.shape[1])],
             starts_xy=starts,
             title=title,
         )
-        out["plot"] = str(plot)
-    return out
-
-
-def format_text(result: dict) -> str:
-    """The collision count and rest time, then one line per stone (rest position [m], in play or
-    out) and the plot's path, from :func:`run`'s ``result``."""
-    lines = [f"{result['collisions']} collision(s); at rest after {result['rest_time_s']:.2f} s"]
-    for i, ((x, y), alive) in enumerate(zip(result["final"], result["in_play"], strict=True)):
-        who = "thrown" if i == 0 else f"stone {i}"
-        lines.append(f"  {who:8s} ({x:.4f}, {y:.4f}) m {'in play' if alive else 'OUT'}")
-    if "plot" in result:
-        lines.append(f"plot: {result['plot']}")
-    return "\n".join(lines)
+    return ShotResult(throw, result, plot)

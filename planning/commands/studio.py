@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
+from typing import Any
 
 from planning.commands._args import add_stones, check_stones, real
+from sim.throw import Throw
 
 NAME = "studio"
 HELP = "interactive studio in the browser: sliders y0, U0, phi0 (localhost only, behind a check)"
@@ -22,7 +25,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def run(args: argparse.Namespace) -> dict:
+@dataclass(frozen=True)
+class StudioResult:
+    """Where the studio was served and the sliders' last throw when it stopped.
+
+    Attributes:
+        url: The studio's address (it holds the page's secret token).
+        throw: The last throw the sliders described.
+        score: That throw's end score (> 0: the thrower's team scores).
+    """
+
+    url: str
+    throw: Throw
+    score: int
+    exit_status: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """``url``, ``throw`` and ``score``."""
+        return {"url": self.url, "throw": self.throw.as_dict(), "score": self.score}
+
+    def as_text(self) -> str:
+        """The last throw and its score."""
+        t = self.throw
+        return (
+            f"last throw: y0 = {t.y0:.4f} m, U0 = {t.speed:.4f} m/s, phi0 = {t.heading:.5f} rad "
+            f"-> score {self.score:+d}"
+        )
+
+
+def run(args: argparse.Namespace) -> StudioResult:
     """Serve the studio on localhost until Ctrl-C (or ``--duration`` [s]); print its address.
 
     Returns:
@@ -47,4 +78,4 @@ def run(args: argparse.Namespace) -> dict:
         except KeyboardInterrupt:
             pass
         state = studio.state()
-        return {"url": studio.url, "throw": state.throw.as_dict(), "score": state.score}
+        return StudioResult(studio.url, state.throw, int(state.score))
