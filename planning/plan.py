@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -151,6 +152,52 @@ class ThrowPlan:
     def save(self, path: str | os.PathLike) -> str:
         """Write the plan file (docs/design.md, section 8) and return its path."""
         return save_plan_file(path, self.trajectory, self.meta())
+
+    @property
+    def sheet(self) -> Sheet:
+        """The sheet the throw was planned on."""
+        return self._planner.sheet
+
+    @property
+    def stone(self) -> Stone:
+        """The stone the robot throws."""
+        return self._planner.robot.stone
+
+    def plot(
+        self,
+        path: str | os.PathLike,
+        *,
+        approach: RetimedSegment | None = None,
+        stones: Sequence[tuple[float, float, str]] = (),
+        title: str = "",
+    ) -> str:
+        """Write the plan's figure (sheet, speeds, traction, wheel and joint speeds against their
+        limits; see :func:`planning.plan_plot.plot_plan`) and return its path."""
+        from planning.plan_plot import plot_plan
+
+        return plot_plan(self, path, approach=approach, stones=stones, title=title)
+
+    def to_html(
+        self,
+        path: str | os.PathLike,
+        *,
+        approach: RetimedSegment | None = None,
+        stones_xy: Sequence[Sequence[float]] = (),
+    ):
+        """Write the plan's meshcat animation as a standalone HTML file (the robot from the
+        trajectory, the stone held until the release then gliding to rest); return its
+        :class:`~sim.view_plan.PlanAnimation`."""
+        from sim.view_plan import export_plan_html
+
+        return export_plan_html(
+            path,
+            self.trajectory,
+            approach_t_s=None if approach is None else approach.t - approach.duration_s,
+            approach_arm_q=None if approach is None else approach.q,
+            stones_xy=stones_xy,
+            sheet=self.sheet,
+            stone=self.stone,
+        )
 
 
 class ThrowPlanner:

@@ -19,6 +19,7 @@ then looks at the point (focus_x_m, 0, 0) of the sheet.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -107,7 +108,7 @@ def _check_approach(approach_t_s, approach_arm_q, trajectory: Trajectory):
 
 
 def export_plan_html(
-    path: str | Path,
+    path: str | os.PathLike,
     trajectory: Trajectory,
     *,
     approach_t_s=None,

@@ -1,5 +1,5 @@
-"""Tests of sim.plot_plan (the figure of a planned throw) and the sim-side helpers of
-sim.view_plan, on a synthetic trajectory: neither module may depend on the planner."""
+"""Tests of a plan's figure (ThrowPlan.plot, planning.plan_plot) and of the helpers of
+sim.view_plan on a synthetic trajectory (sim.view_plan may not depend on the planner)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from robots.errors import InvalidParameter
 from robots.trajectory import ReleaseState, Trajectory
 from sim.model import glide_end
 from sim.params import PAPER_STONE
-from sim.plot_plan import plot_plan
 from sim.view_plan import stone_glide_xy
 
 ACCEL_M_S2 = 0.2
@@ -40,44 +39,27 @@ def _trajectory() -> Trajectory:
     )
 
 
-def _series(traj: Trajectory, k: int = 200) -> dict:
-    t = np.linspace(traj.t[0], traj.t[-1], k)
-    v = traj.sample(t).base_velocity[:, 0]
-    return dict(
-        t_s=t,
-        traction_ratio=np.where(t <= T_RELEASE_S, 0.3, 0.0),
-        wheel_speed_m_s=np.column_stack([v, v]),
-        wheel_speed_limit_m_s=2.7,
-        arm_dq_rad_s=np.zeros((k, 6)),
-        arm_velocity_limit_rad_s=np.r_[np.full(3, 0.628), np.full(3, 0.838)],
-    )
+@pytest.fixture(scope="module")
+def plan():
+    """A planned draw to the button from the centre line."""
+    from planning.plan import plan_throw
+    from sim.inverse import aim_draw
+
+    return plan_throw(aim_draw(9.4, 0.0))
 
 
-def test_plot_is_written_as_a_png(tmp_path):
-    """plot_plan writes a PNG (magic bytes, width >= 1000 px) to the given path and returns it."""
-    traj = _trajectory()
-    segments = [("push", 0.0, T_RELEASE_S), ("brake", T_RELEASE_S, 6.0)]
-    path = plot_plan(tmp_path / "p.png", traj, segments, **_series(traj), title="synthetic")
+def test_a_plan_draws_itself_as_a_png(tmp_path, plan):
+    """ThrowPlan.plot writes a PNG (magic bytes, width >= 1000 px) and returns its path; resting
+    stones of both teams are drawn with it."""
+    out = plan.plot(tmp_path / "p.png", stones=[(9.2, 0.3, "opp"), (8.8, -0.3, "own")])
     data = (tmp_path / "p.png").read_bytes()
-    assert path == str(tmp_path / "p.png")
+    assert out == str(tmp_path / "p.png")
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and int.from_bytes(data[16:20], "big") >= 1000
 
 
-@pytest.mark.parametrize(
-    "name, value, message",
-    [
-        ("traction_ratio", np.zeros(7), r"traction_ratio = 'array of shape \(7,\)'.*\(200,\)"),
-        ("wheel_speed_m_s", np.zeros((200, 3)), r"wheel_speed_m_s .* shape \(200, 2\)"),
-        ("arm_velocity_limit_rad_s", np.ones(5), r"arm_velocity_limit_rad_s .* \(6,\)"),
-    ],
-)
-def test_mis_shaped_series_are_rejected(tmp_path, name, value, message):
-    """A series whose shape does not match the sample times raises InvalidParameter naming the
-    argument, the shape given and the shape expected."""
-    traj = _trajectory()
-    series = {**_series(traj), name: value}
-    with pytest.raises(InvalidParameter, match=message):
-        plot_plan(tmp_path / "p.png", traj, [("push", 0.0, T_RELEASE_S)], **series)
+def test_a_stone_of_an_unknown_team_is_refused(tmp_path, plan):
+    with pytest.raises(InvalidParameter, match="team in"):
+        plan.plot(tmp_path / "p.png", stones=[(9.2, 0.3, "red")])
 
 
 def test_glide_follows_the_analytic_model():
@@ -94,11 +76,11 @@ def test_glide_follows_the_analytic_model():
     np.testing.assert_allclose(xy[3:], [[float(rest[0]), float(rest[1])]] * 2, atol=1e-12)
 
 
-def test_sim_modules_do_not_import_the_planner():
-    """Importing sim.plot_plan and sim.view_plan loads no module of the planning package (the
-    layers contract: sim sits below planning)."""
+def test_sim_view_plan_does_not_import_the_planner():
+    """Importing sim.view_plan loads no module of the planning package (the layers contract:
+    sim sits below planning)."""
     code = (
-        "import sys, sim.plot_plan, sim.view_plan; "
+        "import sys, sim.view_plan; "
         "bad = [m for m in sys.modules if m == 'planning' or m.startswith('planning.')]; "
         "assert not bad, bad"
     )

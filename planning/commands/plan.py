@@ -289,19 +289,11 @@ def plan_and_write(
         plan.save(outputs.stage(paths.plan_file))
     if paths.plot is not None:
         _progress(f"drawing {paths.plot}")
-        _plot(outputs.stage(paths.plot), plan, approach, series, throw, target)
+        _plot(outputs.stage(paths.plot), plan, approach, throw, target)
     frames = None
     if paths.html is not None:
         _progress(f"writing the meshcat animation {paths.html} (about 20 MB)")
-        from sim.view_plan import export_plan_html
-
-        anim = export_plan_html(
-            outputs.stage(paths.html),
-            plan.trajectory,
-            approach_t_s=approach.t - approach.duration_s,
-            approach_arm_q=approach.q,
-        )
-        frames = anim.frames
+        frames = plan.to_html(outputs.stage(paths.html), approach=approach).frames
     return PlanResult(
         throw=throw,
         target=target,
@@ -317,25 +309,10 @@ def plan_and_write(
     )
 
 
-def _plot(path, plan, approach, series, throw, target) -> str:
-    from sim.plot_plan import plot_plan
-
-    segments = [("approach", -approach.duration_s, 0.0), *plan.segments]
+def _plot(path, plan, approach, throw, target) -> str:
     aim = "" if target is None else f"draw to ({target[0]:g}, {target[1]:g}) m; "
     title = (
         f"curlbot plan: {aim}release y0 = {throw.y0:.3f} m, U0 = {throw.speed:.4f} m/s, "
         f"phi0 = {throw.heading:.4f} rad at t = {plan.release_time_s:.2f} s"
     )
-    return plot_plan(
-        path,
-        plan.trajectory,
-        segments,
-        t_s=series.t,
-        traction_ratio=series.traction_ratio,
-        wheel_speed_m_s=series.wheel_speed_m_s,
-        wheel_speed_limit_m_s=series.wheel_speed_limit_m_s,
-        arm_dq_rad_s=series.arm_dq_rad_s,
-        arm_velocity_limit_rad_s=series.arm_velocity_limit_rad_s,
-        stone_speed_m_s=np.where(series.held, series.stone_speed_m_s, np.nan),
-        title=title,
-    )
+    return plan.plot(path, approach=approach, title=title)

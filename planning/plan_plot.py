@@ -1,28 +1,34 @@
 """A planned throw as one matplotlib figure: the paths on the sheet and the limits over time.
 
-The figure takes what a robot executes (a :class:`robots.trajectory.Trajectory`) and plain
-arrays of the limit quantities, so it does not depend on the planner. Top: the sheet with the
-base path, the held stone's path up to the release, its glide to rest after it (straight line,
-constant deceleration F_s_h / m) and the base footprint at the start and at the release. Below,
+:func:`plot_plan` takes the :class:`~planning.plan.ThrowPlan` it shows (and optionally the arm's
+approach) and evaluates what it draws itself. Top: the sheet with the base path, the held stone's
+path up to the release, its glide to rest after it (straight line, constant deceleration
+F_s_h / m), the base footprint at the start and at the release, and any resting stones. Below,
 over time [s]: base and stone speed; traction use (ratio to F_m_h); wheel speeds against
 v_mobile_max; arm joint velocities against their limits. The segments (approach, push, brake,
 retract) are shaded and the release is a vertical line in every panel.
 
-Matplotlib is imported inside the function (Agg back-end), so ``import sim`` stays fast.
+Matplotlib is imported inside the functions (Agg back-end), so ``import planning`` stays fast.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from robots.errors import InvalidParameter
 from robots.trajectory import Trajectory
 from sim.model import glide_end
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
-from sim.plot import draw_sheet
+from sim.params import Stone
+from sim.plot import TEAM_COLOURS, draw_sheet
+
+if TYPE_CHECKING:
+    from planning._segments import LimitSeries
+    from planning.plan import ThrowPlan
+    from planning.retime import RetimedSegment
 
 __all__ = ["plot_plan", "DEFAULT_FOOTPRINT_M"]
 
@@ -37,15 +43,6 @@ _SEGMENT_COLOURS = {
     "retract": "#e2f2dc",
 }
 _BASE, _STONE, _RELEASE = "#1f4e99", "#c0392b", "#d62728"
-
-
-def _as(name: str, value, shape: tuple) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
-    if a.ndim != len(shape) or any(
-        s is not None and s != n for s, n in zip(shape, a.shape, strict=True)
-    ):
-        raise InvalidParameter(name, f"array of shape {a.shape}", f"shape {shape}")
-    return a
 
 
 def _footprint(ax, pose, size_m, colour: str, label: str) -> None:
@@ -67,79 +64,81 @@ def _shade(ax, segments) -> None:
 
 
 def plot_plan(
+    plan: ThrowPlan,
     path: str | os.PathLike,
-    trajectory: Trajectory,
-    segments: Sequence[tuple[str, float, float]],
     *,
-    t_s,
-    traction_ratio,
-    wheel_speed_m_s,
-    wheel_speed_limit_m_s: float,
-    arm_dq_rad_s,
-    arm_velocity_limit_rad_s,
-    stone_speed_m_s=None,
-    sheet: Sheet = PAPER_SHEET,
-    stone: Stone = PAPER_STONE,
+    approach: RetimedSegment | None = None,
+    stones: Sequence[tuple[float, float, str]] = (),
     footprint_m: tuple[float, float] = DEFAULT_FOOTPRINT_M,
     title: str = "",
 ) -> str:
-    """Write the figure of a planned throw as a PNG and return its path.
+    """Write the figure of ``plan`` as a PNG and return its path.
 
     Args:
-        path: Output file (``.png``).
-        trajectory: The planned time series with its release.
-        segments: (name, start [s], end [s]) of each segment, in time order.
-        t_s: Sample times [s] of the limit quantities, shape (K,), non-decreasing (may start
-            before 0 with an approach).
-        traction_ratio: Sum of the wheel-force norms over the traction limit, shape (K,).
-        wheel_speed_m_s: Left and right wheel rolling speeds [m/s], shape (K, 2).
-        wheel_speed_limit_m_s: v_mobile_max in [m/s].
-        arm_dq_rad_s: Arm joint velocities [rad/s], shape (K, 6).
-        arm_velocity_limit_rad_s: Their limits [rad/s], shape (6,).
-        stone_speed_m_s: The held stone's speed [m/s] at ``t_s``, NaN where it is not held;
-            default: finite differences of ``trajectory.stone_xy``.
-        sheet: Sheet geometry.
-        stone: Stone radius and deceleration (for the glide).
+        plan: The planned throw (its trajectory, segments and limit series are drawn).
+        path: Output file (``.png``, ``.pdf`` or ``.svg``).
+        approach: The arm's approach before the push, drawn as a segment before t = 0.
+        stones: Resting stones (x [m], y [m], team ``own`` or ``opp``) drawn on the sheet.
         footprint_m: Base outline (length, width) in [m].
-        title: Figure title.
+        title: Figure title (default: the release state).
+
+    Raises:
+        InvalidParameter: if a stone's team is unknown.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.artist import Artist
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle, Patch
 
-    t = _as("t_s", t_s, (None,))
-    k = t.shape[0]
-    traction = _as("traction_ratio", traction_ratio, (k,))
-    wheels = _as("wheel_speed_m_s", wheel_speed_m_s, (k, 2))
-    dq = _as("arm_dq_rad_s", arm_dq_rad_s, (k, None))
-    dq_limit = _as("arm_velocity_limit_rad_s", arm_velocity_limit_rad_s, (dq.shape[1],))
+    for x, y, team in stones:
+        if team not in ("own", "opp"):
+            raise InvalidParameter("stones", (x, y, team), "team in ('own', 'opp')")
+    series = plan.series(approach=approach)
+    segments = list(plan.segments)
+    if approach is not None:
+        segments.insert(0, ("approach", -approach.duration_s, 0.0))
+    trajectory, stone = plan.trajectory, plan.stone
+    fig = plt.figure(figsize=(12, 13.5), dpi=110)
+    grid = fig.add_gridspec(5, 1, height_ratios=[1.7, 1, 1, 1, 1.2], hspace=0.32)
+    _sheet_panel(fig.add_subplot(grid[0]), plan, stones, footprint_m, title)
+    axes = [fig.add_subplot(grid[i]) for i in range(1, 5)]
+    t_start = min(float(series.t[0]), float(trajectory.t[0]))
+    t_end = max(float(series.t[-1]), float(trajectory.t[-1]))
+    for a in axes[1:]:
+        a.sharex(axes[0])
+    for a in axes:
+        _shade(a, segments)
+        a.axvline(trajectory.release_time_s, color=_RELEASE, lw=1.0, ls="--")
+        a.grid(alpha=0.3)
+        a.set_xlim(t_start, t_end)
+    speed, traction, wheels, joints = axes
+    _speed_panel(speed, trajectory, series, stone, t_end, segments)
+    _traction_panel(traction, series)
+    _wheel_panel(wheels, series, t_start)
+    _joint_panel(joints, series, t_start, segments)
+    for a in axes[:-1]:
+        plt.setp(a.get_xticklabels(), visible=False)
+    out = os.fspath(path)
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def _sheet_panel(ax, plan: ThrowPlan, stones, footprint_m, title: str) -> None:
+    """The sheet: base path and footprints, the held stone's path, its glide and rest."""
+    from matplotlib.patches import Circle
+
+    trajectory, stone, sheet = plan.trajectory, plan.stone, plan.sheet
     rel = trajectory.release
-    t_rel = trajectory.release_time_s
     glide_time = rel.speed_m_s / stone.deceleration_m_s2
     rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, stone)
     rest_xy = (float(rest[0]), float(rest[1]))
-
-    fig = plt.figure(figsize=(12, 13.5), dpi=110)
-    grid = fig.add_gridspec(5, 1, height_ratios=[1.7, 1, 1, 1, 1.2], hspace=0.32)
-
-    # --- the sheet ---------------------------------------------------------------------------
-    ax = fig.add_subplot(grid[0])
     draw_sheet(ax, sheet)
+    for x, y, team in stones:
+        ax.add_patch(Circle((x, y), stone.radius_m, fc=TEAM_COLOURS[team], ec="k", lw=0.6))
     m = trajectory.release_index
     base_xy = trajectory.base_pose[:, :2]
-    ax.plot(
-        base_xy[:, 0],
-        base_xy[:, 1],
-        color=_BASE,
-        lw=5.0,
-        alpha=0.45,
-        solid_capstyle="butt",
-        label="base centre",
-    )
+    ax.plot(*base_xy.T, color=_BASE, lw=5.0, alpha=0.45, solid_capstyle="butt", label="base centre")
     stop = base_xy[-1]
     ax.plot(*stop, marker="|", ms=14, mew=2.0, color=_BASE)
     ax.annotate(
@@ -155,17 +154,12 @@ def plot_plan(
     _footprint(ax, trajectory.base_pose[m], footprint_m, "#f3b7b0", "base at the release")
     held = trajectory.stone_xy
     ax.plot(held[:, 0], held[:, 1], color=_STONE, lw=1.4, label="stone, pushed")
-    ax.plot(
-        [rel.x_m, rest_xy[0]],
-        [rel.y_m, rest_xy[1]],
-        color=_STONE,
-        lw=1.2,
-        ls="--",
-        label="stone, gliding",
-    )
+    ax.plot(*np.array([[rel.x_m, rel.y_m], rest_xy]).T, color=_STONE, lw=1.2, ls="--",
+            label="stone, gliding")  # fmt: skip
     ax.add_patch(Circle(held[0], stone.radius_m, fc="none", ec=_STONE, lw=1.0, ls=":"))
     ax.add_patch(Circle((rel.x_m, rel.y_m), stone.radius_m, fc="none", ec=_STONE, lw=1.2))
     ax.add_patch(Circle(rest_xy, stone.radius_m, fc=_STONE, ec="k", lw=0.8, zorder=5))
+    t_rel = trajectory.release_time_s
     ax.annotate(
         f"release\nt = {t_rel:.2f} s",
         (rel.x_m, rel.y_m),
@@ -187,34 +181,29 @@ def plot_plan(
         bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.5),
     )
     ax.legend(loc="upper center", bbox_to_anchor=(0.62, 0.95), fontsize=7, ncol=3, framealpha=0.9)
-    ax.set_title(title or "planned throw", fontsize=10)
+    ax.set_title(title or _default_title(trajectory), fontsize=10)
 
-    # --- time panels -------------------------------------------------------------------------
-    t_end = max(float(t[-1]), float(trajectory.t[-1]))
-    t_start = min(float(t[0]), float(trajectory.t[0]))
-    axes = [fig.add_subplot(grid[i]) for i in range(1, 5)]
-    for a in axes[1:]:
-        a.sharex(axes[0])
-    for a in axes:
-        _shade(a, segments)
-        a.axvline(t_rel, color=_RELEASE, lw=1.0, ls="--")
-        a.grid(alpha=0.3)
-        a.set_xlim(t_start, t_end)
-    sp, tr, wh, jv = axes
 
+def _default_title(trajectory: Trajectory) -> str:
+    r = trajectory.release
+    return (
+        f"curlbot plan: release at ({r.x_m:.3f}, {r.y_m:.3f}) m, U0 = {r.speed_m_s:.4f} m/s, "
+        f"phi0 = {r.heading_rad:.4f} rad at t = {trajectory.release_time_s:.2f} s"
+    )
+
+
+def _speed_panel(
+    sp, trajectory: Trajectory, series: LimitSeries, stone: Stone, t_end: float, segments
+) -> None:
+    """Base speed, the held stone's speed and its glide after the release."""
+    rel, t_rel = trajectory.release, trajectory.release_time_s
+    glide_time = rel.speed_m_s / stone.deceleration_m_s2
     base_v = trajectory.base_velocity
     if base_v is None:
         base_v = np.gradient(trajectory.base_pose, trajectory.t, axis=0)
     sp.plot(trajectory.t, np.hypot(base_v[:, 0], base_v[:, 1]), color=_BASE, label="base")
-    if stone_speed_m_s is None:
-        ts = trajectory.t[: m + 1]
-        mid = 0.5 * (ts[1:] + ts[:-1])
-        v = np.linalg.norm(np.diff(held, axis=0), axis=1) / np.diff(ts)
-        sp.plot(mid, v, color=_STONE, label="stone (held)")
-    else:
-        sp.plot(
-            t, _as("stone_speed_m_s", stone_speed_m_s, (k,)), color=_STONE, label="stone (held)"
-        )
+    held_speed = np.where(series.held, series.stone_speed_m_s, np.nan)
+    sp.plot(series.t, held_speed, color=_STONE, label="stone (held)")
     tg = np.linspace(t_rel, min(t_end, t_rel + glide_time), 50)
     sp.plot(
         tg,
@@ -235,7 +224,21 @@ def plot_plan(
         fontsize=8,
         color=_RELEASE,
     )
+    for name, t0, t1 in segments:
+        sp.annotate(
+            name,
+            (0.5 * (t0 + t1), 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(0, 3),
+            textcoords="offset points",
+            ha="center",
+            fontsize=8,
+        )
 
+
+def _traction_panel(tr, series: LimitSeries) -> None:
+    """Total wheel force over the traction limit F_m_h, with its largest value marked."""
+    t, traction = series.t, series.traction_ratio
     tr.plot(t, traction, color="#5b3f8c")
     tr.axhline(1.0, color="k", lw=1.0, ls=":")
     tr.set_ylim(0.0, 1.15)
@@ -249,21 +252,31 @@ def plot_plan(
         fontsize=8,
     )
 
+
+def _wheel_panel(wh, series: LimitSeries, t_start: float) -> None:
+    """Left and right wheel rolling speeds against the wheel-speed limit."""
+    t, wheels, limit = series.t, series.wheel_speed_m_s, float(series.wheel_speed_limit_m_s)
     wh.plot(t, wheels[:, 0], color="#2a9d8f", label="left wheels")
     wh.plot(t, wheels[:, 1], color="#e76f51", ls="--", label="right wheels")
     for sign in (1.0, -1.0):
-        wh.axhline(sign * wheel_speed_limit_m_s, color="k", lw=1.0, ls=":")
-    wh.set_ylim(-1.1 * wheel_speed_limit_m_s, 1.1 * wheel_speed_limit_m_s)
+        wh.axhline(sign * limit, color="k", lw=1.0, ls=":")
+    wh.set_ylim(-1.1 * limit, 1.1 * limit)
     wh.set_ylabel("wheel speed [m/s]")
     wh.legend(loc="lower left", fontsize=7, ncol=2)
     wh.annotate(
-        f"limit {wheel_speed_limit_m_s:g} m/s",
-        (t_start, wheel_speed_limit_m_s),
-        xytext=(4, -12),
-        textcoords="offset points",
+        f"limit {limit:g} m/s", (t_start, limit), xytext=(4, -12), textcoords="offset points",
         fontsize=7,
-    )
+    )  # fmt: skip
 
+
+def _joint_panel(jv, series: LimitSeries, t_start: float, segments) -> None:
+    """Arm joint velocities against their limits, and the legend of the time panels."""
+    import matplotlib
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    t, dq = series.t, series.arm_dq_rad_s
+    dq_limit = np.asarray(series.arm_velocity_limit_rad_s, dtype=float)
     colours = matplotlib.color_sequences["tab10"]
     for j in range(dq.shape[1]):
         jv.plot(t, dq[:, j], color=colours[j], lw=1.1, label=f"joint {j + 1}")
@@ -271,16 +284,13 @@ def plot_plan(
         for sign in (1.0, -1.0):
             jv.axhline(sign * lim, color="k", lw=0.8, ls=":")
         jv.annotate(
-            f"limit {lim:.3f} rad/s",
-            (t_start, lim),
-            xytext=(4, 2),
-            textcoords="offset points",
+            f"limit {lim:.3f} rad/s", (t_start, lim), xytext=(4, 2), textcoords="offset points",
             fontsize=7,
-        )
+        )  # fmt: skip
     jv.set_ylim(-1.25 * dq_limit.max(), 1.25 * dq_limit.max())
     jv.set_ylabel("arm joint velocity [rad/s]")
     jv.set_xlabel("time [s] (0: start of the push)")
-    handles: list[Artist] = [
+    handles: list[Any] = [
         Line2D([], [], color=colours[j], label=f"joint {j + 1}") for j in range(dq.shape[1])
     ]
     handles += [Patch(fc=_SEGMENT_COLOURS.get(n, "#eeeeee"), label=n) for n, _, _ in segments]
@@ -293,20 +303,3 @@ def plot_plan(
         fontsize=7,
         frameon=False,
     )
-    for name, t0, t1 in segments:
-        sp.annotate(
-            name,
-            (0.5 * (t0 + t1), 1.0),
-            xycoords=("data", "axes fraction"),
-            xytext=(0, 3),
-            textcoords="offset points",
-            ha="center",
-            fontsize=8,
-        )
-    for a in axes[:-1]:
-        plt.setp(a.get_xticklabels(), visible=False)
-
-    out = os.fspath(path)
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
