@@ -84,7 +84,7 @@ def test_one_stone_syntax_for_every_command():
         (["9,0", "9,0.05", "8,0"], "error: --stone 1 (9, 0) and --stone 2 (9, 0.05) overlap"),
     ],
 )
-@pytest.mark.parametrize("command", ["shot", "aim", "best"])
+@pytest.mark.parametrize("command", ["shot", "aim", "best", "plan"])
 def test_stone_errors_speak_the_users_terms(command, stones, message):
     """Errors name the --stone as given (from 1; 0 was the thrown stone in the old wording) and
     its position, the same in every command."""
@@ -92,6 +92,7 @@ def test_stone_errors_speak_the_users_terms(command, stones, message):
         "shot": ["shot", "--y0=0", "--speed=1", "--heading=0"],
         "aim": ["aim", "--target", "9.4", "0"],
         "best": ["best"],
+        "plan": ["plan", "--target", "9.4", "0"],
     }[command]
     code, out, err = run(*head, *(f"--stone={s}" for s in stones))
     assert code == 2 and out == ""

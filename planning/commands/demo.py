@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from planning.best import BestShot
-from planning.commands._args import add_force
+from planning.commands._args import CliStone, add_force
 from planning.commands._json import json_safe
 from planning.commands._progress import progress
 from planning.commands.plan import PlanResult
@@ -97,7 +97,8 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoR
     _progress(1, f"best throw scores {best.score:+d} ({best.evaluated} throws simulated)")
 
     _progress(2, "planning the whole-body throw")
-    planned = plan_command.plan_and_write(throw, outputs, plan_paths)
+    stones = [CliStone(x, y, team) for x, y, team in DEFAULT_LAYOUT]
+    planned = plan_command.plan_and_write(throw, outputs, plan_paths, stones=stones)
 
     _progress(3, "executing the plan in Drake among the stones")
     validated = validate_command.validate_and_write(

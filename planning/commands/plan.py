@@ -13,12 +13,20 @@ from __future__ import annotations
 import argparse
 import pathlib
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from planning.commands._args import PLOT_SUFFIXES, add_force, real
+from planning.commands._args import (
+    PLOT_SUFFIXES,
+    CliStone,
+    add_force,
+    add_stones,
+    check_stones,
+    real,
+)
 from planning.commands._progress import progress
 from planning.outputs import Outputs
 from robots.errors import UsageError
@@ -69,6 +77,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="ipopt",
         help="NLP solver of the push optimisation (default ipopt)",
     )
+    add_stones(p, "a resting stone drawn in the plot and the animation")
     add_force(p)
 
 
@@ -142,10 +151,13 @@ def run(args: argparse.Namespace) -> PlanResult:
         OutputError: An output file cannot be written (or exists, without ``--force``).
         PlanningFailed: The push optimisation found no plan.
     """
+    check_stones(args.stone)
     throw = _throw(args)
     with Outputs(force=args.force) as outputs:
         paths = claim_outputs(outputs, args.out, args.html, args.plot, not args.no_html)
-        result = plan_and_write(throw, outputs, paths, solver=args.solver, target=args.target)
+        result = plan_and_write(
+            throw, outputs, paths, solver=args.solver, target=args.target, stones=args.stone
+        )
         outputs.commit()
     return result
 
@@ -263,8 +275,10 @@ def plan_and_write(
     paths: PlanOutputs,
     solver: str = "ipopt",
     target: tuple[float, float] | None = None,
+    stones: Sequence[CliStone] = (),
 ) -> PlanResult:
-    """Plan ``throw``, check it, and stage the claimed files in ``outputs`` (not committed)."""
+    """Plan ``throw``, check it, and stage the claimed files in ``outputs`` (not committed);
+    ``stones`` are drawn in the plot and the animation."""
     wall = time.perf_counter()
     from planning.approach import approach_segment
     from planning.optimize import OptimizerOptions
@@ -289,11 +303,12 @@ def plan_and_write(
         plan.save(outputs.stage(paths.plan_file))
     if paths.plot is not None:
         _progress(f"drawing {paths.plot}")
-        _plot(outputs.stage(paths.plot), plan, approach, throw, target)
+        _plot(outputs.stage(paths.plot), plan, approach, throw, target, stones)
     frames = None
     if paths.html is not None:
         _progress(f"writing the meshcat animation {paths.html} (about 20 MB)")
-        frames = plan.to_html(outputs.stage(paths.html), approach=approach).frames
+        xy = [(s.x, s.y) for s in stones]
+        frames = plan.to_html(outputs.stage(paths.html), approach=approach, stones_xy=xy).frames
     return PlanResult(
         throw=throw,
         target=target,
@@ -309,10 +324,10 @@ def plan_and_write(
     )
 
 
-def _plot(path, plan, approach, throw, target) -> str:
+def _plot(path, plan, approach, throw, target, stones) -> str:
     aim = "" if target is None else f"draw to ({target[0]:g}, {target[1]:g}) m; "
     title = (
         f"curlbot plan: {aim}release y0 = {throw.y0:.3f} m, U0 = {throw.speed:.4f} m/s, "
         f"phi0 = {throw.heading:.4f} rad at t = {plan.release_time_s:.2f} s"
     )
-    return plan.plot(path, approach=approach, title=title)
+    return plan.plot(path, approach=approach, stones=[tuple(s) for s in stones], title=title)
