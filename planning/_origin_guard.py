@@ -56,6 +56,12 @@ CONNECT_TIMEOUT_S = 5.0
 RESPONSE_TIMEOUT_S = 120.0
 """Longest time an HTTP (not WebSocket) response may take to relay [s]."""
 
+MAX_PAGE_BYTES = 1024 * 1024
+"""Largest page the front reads whole to add its script to (meshcat's page is ~11 kB)."""
+
+PAGE_PATHS = ("/", "/index.html", "/meshcat.html")
+"""The app's page, which gets the front's ``page_script`` before its ``</body>``."""
+
 _TOKEN_CHARS = re.compile(r"[A-Za-z0-9_-]{16,}")
 _HEADER_NAME = re.compile(r"[!#$%&'*+\-.^_`|~0-9A-Za-z]+")
 _TARGET = re.compile(r"/([^/?#]*)(.*)", re.DOTALL)
@@ -110,16 +116,45 @@ class Refused(Exception):
         return b"\r\n".join(lines) + b"\r\n\r\n" + body
 
 
+async def _read_bounded(reader: asyncio.StreamReader, limit: int) -> tuple[bytes, bool]:
+    """Read to the end of the stream or ``limit`` bytes; return the bytes and whether the end
+    was reached."""
+    data = bytearray()
+    while len(data) < limit:
+        chunk = await reader.read(limit - len(data))
+        if not chunk:
+            return bytes(data), True
+        data += chunk
+    return bytes(data), False
+
+
+def _with_script(head: bytes, body: bytes, script: bytes) -> tuple[bytes, bytes]:
+    """``script`` inserted before ``</body>`` of an HTML ``body``; its Content-Length fixed."""
+    end = body.rfind(b"</body>")
+    if end < 0:
+        return head, body
+    body = body[:end] + script + body[end:]
+    lines = [
+        line
+        for line in head[:-4].split(b"\r\n")
+        if line.partition(b":")[0].strip().lower() != b"content-length"
+    ]
+    lines.append(b"Content-Length: " + str(len(body)).encode())
+    return b"\r\n".join(lines) + b"\r\n\r\n", body
+
+
 class Screened(NamedTuple):
     """A request that passed the checks.
 
     Attributes:
         head: The request head to send to the app (Host rewritten, token stripped).
         upgrade: Whether it asks for a WebSocket.
+        page: Whether it asks for the app's page (which may get the front's script).
     """
 
     head: bytes
     upgrade: bool
+    page: bool = False
 
 
 def _parse_head(raw: bytes) -> tuple[str, str, str, list[tuple[str, str]]]:
@@ -154,6 +189,8 @@ class OriginGuard:
         upstream_host: Address of the app (a loopback address).
         port: Port of the front; 0 (default): a free ephemeral port.
         token: The secret path segment; default: 32 random URL-safe characters.
+        page_script: An HTML snippet (e.g. a ``<script>``) added before ``</body>`` of the app's
+            page (:data:`PAGE_PATHS`), such as one that opens a collapsed control panel.
 
     Attributes:
         port: The front's port.
@@ -170,6 +207,7 @@ class OriginGuard:
         upstream_host: str = "127.0.0.1",
         port: int = 0,
         token: str | None = None,
+        page_script: bytes | None = None,
     ) -> None:
         if upstream_port is not None and not 0 < int(upstream_port) < 65536:
             raise InvalidParameter("upstream_port", upstream_port, "in [1, 65535]")
@@ -181,6 +219,7 @@ class OriginGuard:
         self.upstream_port = None if upstream_port is None else int(upstream_port)
         self.upstream_host = upstream_host
         self.token = token
+        self.page_script = page_script
         self._tasks: set[asyncio.Task] = set()
         self._streams: set[asyncio.StreamWriter] = set()
         self._server: asyncio.Server | None = None
@@ -255,7 +294,8 @@ class OriginGuard:
             if name not in _HOP_BY_HOP and name not in ("host", "origin"):
                 lines.append(f"{name}: {value}")
         lines += ["Connection: Upgrade", "Upgrade: websocket"] if upgrade else ["Connection: close"]
-        return Screened(("\r\n".join(lines) + "\r\n\r\n").encode("latin-1"), upgrade)
+        page = not upgrade and rest.partition("?")[0] in PAGE_PATHS
+        return Screened(("\r\n".join(lines) + "\r\n\r\n").encode("latin-1"), upgrade, page)
 
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         task = asyncio.current_task()
@@ -281,6 +321,16 @@ class OriginGuard:
             await upstream.drain()
             head = await self._response_head(up_reader)
             switching = request.upgrade and head.startswith(b"HTTP/1.1 101")
+            if request.page and self.page_script and head.startswith(b"HTTP/1.1 200"):
+                body, whole = await asyncio.wait_for(
+                    _read_bounded(up_reader, MAX_PAGE_BYTES), RESPONSE_TIMEOUT_S
+                )
+                if whole:
+                    head, body = _with_script(head, body, self.page_script)
+                writer.write(self._rewrite_response_head(head, False) + body)
+                await writer.drain()
+                await asyncio.wait_for(self._pipe(up_reader, writer), RESPONSE_TIMEOUT_S)
+                return
             writer.write(self._rewrite_response_head(head, switching))
             await writer.drain()
             if switching:

@@ -68,6 +68,11 @@ BASE_FOOTPRINT_M = (0.612, 0.580, 0.245)
 """Outer size (length, width, height) of a SCOUT-mini-class base [m], for drawing."""
 
 
+OPEN_CONTROLS = b"<script>viewer.gui.open();</script>"
+"""Added to meshcat's page by the studio's front: meshcat starts with its control panel (the
+sliders and buttons) collapsed behind "Open Controls"; the studio shows it open."""
+
+
 class StudioState(NamedTuple):
     """What the studio shows for the current throw.
 
@@ -146,7 +151,7 @@ class Studio:
         guard: bool = True,
     ) -> None:
         # The front starts first so that meshcat reports (and logs) the front's address.
-        self._guard = OriginGuard(None) if guard else None
+        self._guard = OriginGuard(None, page_script=OPEN_CONTROLS) if guard else None
         try:
             if meshcat is None:
                 url = None if self._guard is None else self._guard.url

@@ -55,6 +55,26 @@ def screenshot(url: str, path, budget_ms: int = 8000) -> np.ndarray:
     return matplotlib.image.imread(str(path))[..., :3]
 
 
+def dump_dom(url: str, budget_ms: int = 8000) -> str:
+    """The page's DOM after its scripts ran, from headless Chromium."""
+    with tempfile.TemporaryDirectory() as profile:
+        proc = subprocess.run(
+            [
+                CHROMIUM,
+                *FLAGS,
+                f"--user-data-dir={profile}",
+                f"--virtual-time-budget={budget_ms}",
+                "--dump-dom",
+                url,
+            ],
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
+    return proc.stdout
+
+
 def assert_renders_a_scene(pixels: np.ndarray) -> None:
     """A rendered 3D scene has many colours and structure; a blank or error page has few."""
     quantised = (pixels * 31).astype(int)
@@ -84,5 +104,8 @@ def test_studio_page_renders(tmp_path):
     """The studio's live page (Drake meshcat on localhost) renders the sheet and stones."""
     from planning.studio import Studio
 
-    studio = Studio()
-    assert_renders_a_scene(screenshot(studio.url, tmp_path / "shot.png", budget_ms=5000))
+    with Studio() as studio:
+        assert_renders_a_scene(screenshot(studio.url, tmp_path / "shot.png", budget_ms=5000))
+        dom = dump_dom(studio.url, budget_ms=5000)
+    assert "Close Controls" in dom  # the control panel (sliders, buttons) is open
+    assert "U0 [m/s]" in dom

@@ -216,6 +216,19 @@ def test_page_and_its_script_are_served_through_the_front(studio):
     assert status(response) == 308 and f"Location: {path}\r\n".encode() in response
 
 
+def test_the_page_opens_its_controls(studio):
+    """meshcat starts with the sliders collapsed behind "Open Controls"; the front adds the
+    studio's script to the page, just before </body>, with the Content-Length of the new page."""
+    from planning.studio import OPEN_CONTROLS
+
+    with urllib.request.urlopen(studio.url, timeout=TIMEOUT_S) as response:
+        body = response.read()
+        length = int(response.headers["Content-Length"])
+    assert length == len(body)
+    assert body.count(OPEN_CONTROLS) == 1
+    assert body.index(OPEN_CONTROLS) + len(OPEN_CONTROLS) == body.rindex(b"</body>")
+
+
 def test_only_get_is_forwarded(studio):
     """A POST (a cross-site form could send one) is refused with 405."""
     port, path = address(studio)
