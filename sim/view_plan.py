@@ -141,11 +141,6 @@ def export_plan_html(
     Returns:
         The file written and the number of frames.
     """
-    import meshcat.animation as ma
-    import pinocchio as pin
-
-    from robots.angles import q_from_angles
-    from robots.model import PAYLOAD_FRAME, STONE_FRAME
     from sim.view_meshcat import open_robot_scene
 
     out = Path(path)
@@ -154,18 +149,9 @@ def export_plan_html(
     if not (np.isfinite(fps) and 1.0 <= fps <= 120.0):
         raise InvalidParameter("fps", fps, "in [1, 120] frames per second")
     approach_t, approach_q = _check_approach(approach_t_s, approach_arm_q, trajectory)
-    t_start = trajectory.t[0] if approach_t is None else approach_t[0]
-    t_end = trajectory.t[-1]
-    if glide_to_rest:
-        t_stop = trajectory.release_time_s + trajectory.release.speed_m_s / stone.deceleration_m_s2
-        t_end = max(t_end, t_stop)
-    # frame k shows plan time t_start + k / fps; the last frame is clamped to t_end exactly
-    n_frames = int(np.ceil((t_end - t_start) * fps - 1e-9)) + 1
-    times = t_start + np.minimum(np.arange(n_frames) / fps, t_end - t_start)
-    poses, arms = _arm_and_base(trajectory, times, approach_t, approach_q)
+    times = _frame_times(trajectory, approach_t, fps, stone if glide_to_rest else None)
     if focus_x_m is None:
         focus_x_m = 0.5 * (trajectory.stone_xy[0, 0] + trajectory.release.x_m)
-
     with open_robot_scene(
         stones_xy,
         announce=False,
@@ -175,48 +161,77 @@ def export_plan_html(
         stone=stone,
         camera_position_m=camera_position_m,
     ) as scene:
-        viewer, rv = scene.viewer, scene.robot_viewer
-        model, data = scene.robot.model, scene.robot.model.createData()
-        gmodel, gdata = rv.visual_model, rv.visual_model.createData()
-        stone_frame = model.getFrameId(STONE_FRAME)
-        stone_geoms = [
-            i for i, g in enumerate(gmodel.geometryObjects) if g.name.startswith(PAYLOAD_FRAME)
-        ]
-        names = [rv.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in gmodel.geometryObjects]
-
-        def place(pose, arm):
-            pin.forwardKinematics(model, data, q_from_angles(model, np.r_[pose, arm]))
-            pin.updateFramePlacements(model, data)
-            pin.updateGeometryPlacements(model, data, gmodel, gdata)
-            return data.oMf[stone_frame].copy(), [gdata.oMg[i].copy() for i in range(len(names))]
-
-        # The stone's geometry relative to its centre frame, and where it rests before the push.
-        pose0, arm0 = _arm_and_base(trajectory, [trajectory.t[0]], None, None)
-        _, start_geoms = place(pose0[0], arm0[0])
-        m = trajectory.release_index
-        release_centre, release_geoms = place(trajectory.base_pose[m], trajectory.arm_q[m])
-        in_centre = {i: release_centre.actInv(release_geoms[i]) for i in stone_geoms}
-        glide = stone_glide_xy(trajectory, times, stone)
-
-        anim = ma.Animation(default_framerate=fps)
-        for k, (t, pose, arm) in enumerate(zip(times, poses, arms, strict=True)):
-            _, geoms = place(pose, arm)
-            if t < trajectory.t[0]:
-                for i in stone_geoms:
-                    geoms[i] = start_geoms[i]
-            elif t > trajectory.release_time_s:
-                centre = pin.SE3(
-                    release_centre.rotation, np.r_[glide[k], release_centre.translation[2]]
-                )
-                for i in stone_geoms:
-                    geoms[i] = centre * in_centre[i]
-            with anim.at_frame(viewer, k) as frame:
-                for name, placement in zip(names, geoms, strict=True):
-                    frame[name].set_transform(placement.homogeneous)
-        viewer.set_transform(_shift(-float(focus_x_m)))
-        viewer.set_animation(anim, play=True, repetitions=1)
+        anim = _animate(scene, trajectory, times, approach_t, approach_q, stone, fps)
+        scene.viewer.set_transform(_shift(-float(focus_x_m)))
+        scene.viewer.set_animation(anim, play=True, repetitions=1)
         out.write_text(scene.static_html(), encoding="utf-8")
-    return PlanAnimation(out, n_frames, float(times[-1] - times[0]), float(fps))
+    return PlanAnimation(out, len(times), float(times[-1] - times[0]), float(fps))
+
+
+def _frame_times(
+    trajectory: Trajectory, approach_t, fps: float, glide_stone: Stone | None
+) -> np.ndarray:
+    """Plan times of the frames: frame k at t_start + k / fps, the last clamped to the end
+    (the released stone's rest when ``glide_stone`` is given)."""
+    t_start = trajectory.t[0] if approach_t is None else approach_t[0]
+    t_end = trajectory.t[-1]
+    if glide_stone is not None:
+        rel = trajectory.release
+        t_end = max(
+            t_end, trajectory.release_time_s + rel.speed_m_s / glide_stone.deceleration_m_s2
+        )
+    n_frames = int(np.ceil((t_end - t_start) * fps - 1e-9)) + 1
+    return t_start + np.minimum(np.arange(n_frames) / fps, t_end - t_start)
+
+
+def _animate(scene, trajectory: Trajectory, times, approach_t, approach_q, stone: Stone, fps):
+    """The meshcat animation of every visual geometry at ``times``: the robot from the
+    trajectory, the stone at its start before the push, held until the release, then gliding."""
+    import meshcat.animation as ma
+    import pinocchio as pin
+
+    from robots.angles import q_from_angles
+    from robots.model import PAYLOAD_FRAME, STONE_FRAME
+
+    viewer, rv = scene.viewer, scene.robot_viewer
+    model, data = scene.robot.model, scene.robot.model.createData()
+    gmodel, gdata = rv.visual_model, rv.visual_model.createData()
+    stone_frame = model.getFrameId(STONE_FRAME)
+    stone_geoms = [
+        i for i, g in enumerate(gmodel.geometryObjects) if g.name.startswith(PAYLOAD_FRAME)
+    ]
+    names = [rv.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in gmodel.geometryObjects]
+
+    def place(pose, arm):
+        pin.forwardKinematics(model, data, q_from_angles(model, np.r_[pose, arm]))
+        pin.updateFramePlacements(model, data)
+        pin.updateGeometryPlacements(model, data, gmodel, gdata)
+        return data.oMf[stone_frame].copy(), [gdata.oMg[i].copy() for i in range(len(names))]
+
+    # The stone's geometry relative to its centre frame, and where it rests before the push.
+    pose0, arm0 = _arm_and_base(trajectory, [trajectory.t[0]], None, None)
+    _, start_geoms = place(pose0[0], arm0[0])
+    m = trajectory.release_index
+    release_centre, release_geoms = place(trajectory.base_pose[m], trajectory.arm_q[m])
+    in_centre = {i: release_centre.actInv(release_geoms[i]) for i in stone_geoms}
+    glide = stone_glide_xy(trajectory, times, stone)
+    poses, arms = _arm_and_base(trajectory, times, approach_t, approach_q)
+    anim = ma.Animation(default_framerate=fps)
+    for k, (t, pose, arm) in enumerate(zip(times, poses, arms, strict=True)):
+        _, geoms = place(pose, arm)
+        if t < trajectory.t[0]:
+            for i in stone_geoms:
+                geoms[i] = start_geoms[i]
+        elif t > trajectory.release_time_s:
+            centre = pin.SE3(
+                release_centre.rotation, np.r_[glide[k], release_centre.translation[2]]
+            )
+            for i in stone_geoms:
+                geoms[i] = centre * in_centre[i]
+        with anim.at_frame(viewer, k) as frame:
+            for name, placement in zip(names, geoms, strict=True):
+                frame[name].set_transform(placement.homogeneous)
+    return anim
 
 
 def _shift(dx: float) -> np.ndarray:
