@@ -29,10 +29,30 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
-from sim.cluster_impact import TOUCH_TOL_M, ClusterImpact, resolve_clusters
+from robots.errors import (
+    EventLimitExceeded,
+    InvalidParameter,
+    OverlappingStones,
+    ResourceLimitExceeded,
+)
+from sim.cluster_impact import (
+    CLUSTER_WORKING_MB,
+    TOUCH_TOL_M,
+    ClusterImpact,
+    impact_memory_mb,
+    resolve_clusters,
+)
 from sim.dynamics import StoneDynamics, StraightLineDynamics
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
+from sim.params import (
+    MAX_SPEED_M_S,
+    PAPER_SHEET,
+    PAPER_STONE,
+    Sheet,
+    Stone,
+    real,
+    require_sheet,
+    require_stone,
+)
 
 __all__ = [
     "BatchResult",
@@ -42,6 +62,12 @@ __all__ = [
     "run_lanes",
     "check_stones",
     "as_points",
+    "real_array",
+    "max_stones",
+    "position_bounds",
+    "batch_memory_mb",
+    "throws_within",
+    "BATCH_MEMORY_LIMIT_MB",
 ]
 
 OVERLAP_TOL_M = 1e-9
@@ -112,19 +138,16 @@ def run_lanes(
     dynamics: StoneDynamics,
     max_events: int,
     record: list[LaneStep] | None = None,
+    cluster_memory_mb: float = CLUSTER_WORKING_MB,
 ) -> BatchResult:
     """Run N lanes of K stones, ``position``/``velocity`` (N, K, 2) [m], [m/s], to rest.
 
     Inputs must already be valid (:func:`check_stones`). With ``record`` (for N = 1) every step
     of lane 0 is appended to it. Raises :class:`EventLimitExceeded` once a lane needs more than
-    ``max_events`` events (its steps plus the work units of its cluster impacts).
+    ``max_events`` events (its steps plus the work units of its cluster impacts). Cluster
+    impacts are solved within ``cluster_memory_mb`` of working memory.
     """
-    if (
-        isinstance(max_events, bool)
-        or not isinstance(max_events, int | np.integer)
-        or max_events < 1
-    ):
-        raise InvalidParameter("max_events", max_events, "an integer >= 1")
+    max_events = check_max_events(max_events)
     n, k = position.shape[:2]
     final_xy = np.array(position, dtype=float)
     in_play = np.ones((n, k), dtype=bool)
@@ -133,6 +156,7 @@ def run_lanes(
     first, second = np.triu_indices(k, 1)
     radius, e = stone.radius_m, stone.restitution
     side_level, back_level = sheet.half_width_m - radius, sheet.back_line_m + radius
+    bottom_level = radius  # -x = r: the stone is wholly behind the bottom line x = 0 beyond it
     lanes = np.arange(n)
     p, v = final_xy.copy(), np.array(velocity, dtype=float)
     live, t, c = in_play.copy(), clock.copy(), hits.copy()
@@ -165,7 +189,9 @@ def run_lanes(
         side = np.where(moving, dynamics.crossing_time(p, v, towards_side, side_level), np.inf)
         back = dynamics.crossing_time(p, v, (1.0, 0.0), back_level)
         back = np.where(moving & (back < rest), back, np.inf)
-        leave = np.minimum(side, back)
+        bottom = dynamics.crossing_time(p, v, (-1.0, 0.0), bottom_level)
+        bottom = np.where(moving & (bottom < rest), bottom, np.inf)
+        leave = np.minimum(np.minimum(side, back), bottom)
         rows = np.arange(lanes.size)
         pair, t_hit = np.zeros(lanes.size, dtype=int), np.full(lanes.size, np.inf)
         if first.size:
@@ -222,6 +248,7 @@ def run_lanes(
                         radius,
                         e,
                         max_events - steps - work[lane_of],
+                        memory_mb=cluster_memory_mb,
                     )
                     work[lane_of] += solved.work
                     if np.any(solved.failed):
@@ -274,10 +301,17 @@ def run_lanes(
                     v[0].copy(),
                     impacts,
                     tuple(int(s) for s in out),
-                    tuple("side" if side[0, s] <= back[0, s] else "back" for s in out),
+                    tuple(_line(side[0, s], back[0, s], bottom[0, s]) for s in out),
                 )
             )
     return BatchResult(final_xy, in_play, hits, clock)
+
+
+def _line(side: float, back: float, bottom: float) -> str:
+    """Which line a stone that left play crossed first: ``"side"``, ``"back"`` or ``"bottom"``."""
+    if side <= back and side <= bottom:
+        return "side"
+    return "back" if back <= bottom else "bottom"
 
 
 def _clusters(position: NDArray, live: NDArray, i: NDArray, j: NDArray, radius: float) -> NDArray:
@@ -296,14 +330,57 @@ def _clusters(position: NDArray, live: NDArray, i: NDArray, j: NDArray, radius: 
         member = grown
 
 
+def real_array(name: str, value: ArrayLike) -> NDArray:
+    """``value`` as a float array; ``InvalidParameter`` naming ``name`` unless every element is
+    a real number (bool, complex, strings and objects are refused; NaN/inf are checked later)."""
+    if isinstance(value, str | bytes):
+        raise InvalidParameter(name, value, "real numbers, not a string")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as error:
+        raise InvalidParameter(name, _brief(value), "an array of real numbers") from error
+    if raw.dtype.kind not in "iuf":
+        raise InvalidParameter(
+            name, f"an array of dtype {raw.dtype}", "real numbers (int or float)"
+        )
+    return raw.astype(float, copy=False)
+
+
+def _brief(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def as_points(name: str, value: ArrayLike) -> NDArray:
-    """``value`` as a float array (M, 2); an empty sequence gives shape (0, 2)."""
-    array = np.asarray(value, dtype=float)
-    if array.size == 0:
+    """``value`` as a float array (M, 2); an empty sequence gives shape (0, 2).
+
+    Raises:
+        InvalidParameter: Not real numbers, or not of shape (M, 2) (an empty (0, 3) included).
+    """
+    array = real_array(name, value)
+    if array.size == 0 and array.ndim == 1:
         return np.zeros((0, 2))
     if array.ndim != 2 or array.shape[1] != 2:
         raise InvalidParameter(name, f"an array of shape {array.shape}", "shape (M, 2)")
     return array
+
+
+def position_bounds(sheet: Sheet, stone: Stone) -> tuple[float, float, float]:
+    """(x_min, x_max, y_max) [m]: a stone centred at (x, y) is in play if and only if
+    x_min <= x <= x_max and |y| < y_max, i.e. not wholly behind the bottom line (x + r >= 0),
+    not wholly beyond the back line (x - r <= back line) and clear of the side lines
+    (|y| + r < w/2). The one rule for every position a caller gives (:func:`check_stones`,
+    :func:`sim.inverse.check_in_play`), and the event loop's rule for leaving play."""
+    r = stone.radius_m
+    return -r, sheet.back_line_m + r, sheet.half_width_m - r
+
+
+def max_stones(sheet: Sheet, stone: Stone) -> int:
+    """Most stones that fit in play without overlapping: discs of radius r with centres in play
+    lie inside the rectangle x in [-2r, back + 2r], |y| < w/2, so N pi r^2 <= its area."""
+    r = stone.radius_m
+    area = (sheet.back_line_m + 4.0 * r) * sheet.width_m
+    return int(area / (np.pi * r * r))
 
 
 def check_stones(
@@ -313,8 +390,15 @@ def check_stones(
     stone: Stone,
     names: tuple[str, str] = ("positions", "velocities"),
     pairwise: bool = True,
+    *,
+    first_index: int = 0,
 ) -> None:
-    """Validate an initial layout: finite, in play, no two stones overlapping.
+    """Validate an initial layout: finite, in play, not too fast, no two stones overlapping.
+
+    In play is one rule for every position a caller gives (layouts, releases, targets): clear
+    of both side lines (|y| + r < w/2), not wholly beyond the back line (x - r <= back line) and
+    not wholly behind the bottom line (x + r >= 0), the same comparisons as the event loop's, so
+    a stone left in play passes them again.
 
     Args:
         position: Centres (M, 2) in [m], sheet frame.
@@ -323,25 +407,47 @@ def check_stones(
         stone: The stones.
         names: Names of ``position`` and ``velocity`` used in error messages.
         pairwise: Whether to check that no two of them overlap (False: independent stones).
+        first_index: Index of the first row in error messages (for a chunk of a longer array).
 
     Raises:
-        InvalidParameter: A value is NaN/inf, or a stone is already out of play.
+        InvalidParameter: A value is NaN/inf, a speed exceeds MAX_SPEED_M_S, a stone is already
+            out of play, or more stones than fit on the sheet.
         OverlappingStones: Two centres are closer than 2 r - 1e-9 m.
     """
     for name, array in zip(names, (position, velocity), strict=True):
         bad = np.flatnonzero(~np.all(np.isfinite(array), axis=1))
         if bad.size:
             q = int(bad[0])
-            raise InvalidParameter(f"{name}[{q}]", tuple(array[q].tolist()), "finite numbers")
+            raise InvalidParameter(
+                f"{name}[{q + first_index}]", tuple(array[q].tolist()), "finite numbers"
+            )
+    fast = np.hypot(velocity[:, 0], velocity[:, 1]) > MAX_SPEED_M_S
+    if np.any(fast):
+        q = int(np.argmax(fast))
+        raise InvalidParameter(
+            f"{names[1]}[{q + first_index}]",
+            tuple(velocity[q].tolist()),
+            f"a speed <= {MAX_SPEED_M_S:g} m/s (see sim.params.MAX_SPEED_M_S)",
+        )
     r, half, back = stone.radius_m, sheet.half_width_m, sheet.back_line_m
+    x_min, x_max, y_max = position_bounds(sheet, stone)
     # The same comparisons as the event loop's, so a stone left in play passes them again.
     for out, bound in (
-        (np.abs(position[:, 1]) >= half - r, f"|y| + r < {half:g} m (else it touches a side line)"),
-        (position[:, 0] > back + r, f"x - r <= {back:g} m (else it is beyond the back line)"),
+        (np.abs(position[:, 1]) >= y_max, f"|y| + r < {half:g} m (else it touches a side line)"),
+        (position[:, 0] > x_max, f"x - r <= {back:g} m (else it is beyond the back line)"),
+        (position[:, 0] < x_min, "x + r >= 0 m (else it is behind the bottom line)"),
     ):
         if np.any(out):
             q = int(np.argmax(out))
-            raise InvalidParameter(f"{names[0]}[{q}]", tuple(position[q].tolist()), bound)
+            raise InvalidParameter(
+                f"{names[0]}[{q + first_index}]", tuple(position[q].tolist()), bound
+            )
+    if pairwise and len(position) > max_stones(sheet, stone):
+        raise InvalidParameter(
+            names[0],
+            f"{len(position)} stones",
+            f"at most {max_stones(sheet, stone)} (no more fit in play without overlapping)",
+        )
     if pairwise and len(position) > 1:
         i, j = np.triu_indices(len(position), 1)
         gap = np.hypot(*(position[i] - position[j]).T)
@@ -351,18 +457,132 @@ def check_stones(
             raise OverlappingStones(int(i[q]), int(j[q]), float(gap[q]), 2.0 * r)
 
 
-def _throws(y0, speed, heading, x0) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (y0, speed, heading, x0)))
-    if arrays[0].ndim > 1:
-        raise InvalidParameter("y0", f"an array of shape {arrays[0].shape}", "scalars or 1-D")
-    arrays = [np.atleast_1d(a).astype(float) for a in arrays]
-    for name, a in zip(("y0", "speed", "heading", "x0"), arrays, strict=True):
-        bad = ~np.isfinite(a) | ((a < 0.0) if name == "speed" else False)
+def check_max_events(max_events: object) -> int:
+    """``max_events`` if it is an integer >= 1, else ``InvalidParameter``."""
+    if (
+        isinstance(max_events, bool)
+        or not isinstance(max_events, int | np.integer)
+        or max_events < 1
+    ):
+        raise InvalidParameter("max_events", max_events, "an integer >= 1")
+    return int(max_events)
+
+
+def check_memory_limit(memory_limit_mb: object) -> float:
+    """``memory_limit_mb`` as a float if it is a finite number > 0, else ``InvalidParameter``."""
+    limit = real("memory_limit_mb", memory_limit_mb)
+    if limit <= 0.0:
+        raise InvalidParameter("memory_limit_mb", memory_limit_mb, "> 0 [MB]")
+    return limit
+
+
+def require_dynamics(dynamics: object, stone: Stone) -> StoneDynamics:
+    """``dynamics``, or the straight-line glide of ``stone`` for None; ``InvalidParameter``
+    unless it has the four methods the engine asks."""
+    if dynamics is None:
+        return StraightLineDynamics.for_stone(stone)
+    needed = ("rest_time", "advance", "crossing_time", "contact_time")
+    if not all(callable(getattr(dynamics, m, None)) for m in needed):
+        raise InvalidParameter(
+            "dynamics", type(dynamics).__name__, "a StoneDynamics (rest_time, advance, ...)"
+        )
+    return dynamics  # type: ignore[return-value]
+
+
+BATCH_MEMORY_LIMIT_MB = 1024.0
+"""Default bound on the memory one :func:`simulate_batch` call holds at once [MB = 1e6 bytes]:
+its outputs, its copies of the inputs and the working memory of the lanes it runs together
+(lanes are run in chunks so that this holds; the chunks change nothing in the results). A batch
+whose outputs alone exceed it raises :class:`robots.errors.ResourceLimitExceeded` before
+allocating anything; pass ``memory_limit_mb`` to allow more."""
+
+_MB = 1e6
+
+
+def _lane_bytes(k: int) -> tuple[int, int]:
+    """(held, working): bytes per lane of a batch of K stones that stay allocated for the whole
+    call (outputs: final_xy 16 K, in_play K, collisions and rest time 16; float copies of y0,
+    speed, heading, x0 and the release 48), and bytes per lane while a chunk runs (its
+    positions and velocities 32 K, and the engine's arrays: ~0.7 kB per stone and ~0.1 kB per
+    pair measured with tracemalloc, bounded here by 1 kB per stone and 128 B per pair, plus
+    1 kB)."""
+    pairs = k * (k - 1) // 2
+    return 17 * k + 64, 32 * k + 1024 * k + 128 * pairs + 1024
+
+
+def _cluster_mb(k: int, memory_limit_mb: float) -> float:
+    """Working memory [MB] set aside for cluster impacts in a batch of ``k`` stones: a quarter
+    of the limit, at most CLUSTER_WORKING_MB, at least what one impact of all k stones needs."""
+    if k <= 2:
+        return 0.0
+    return max(min(CLUSTER_WORKING_MB, 0.25 * memory_limit_mb), impact_memory_mb(k))
+
+
+def batch_memory_mb(n: int, k: int, memory_limit_mb: float = BATCH_MEMORY_LIMIT_MB) -> float:
+    """Memory [MB] :func:`simulate_batch` needs for ``n`` throws of ``k`` stones (thrown one
+    included) under ``memory_limit_mb``, run one lane at a time: the least any chunking holds."""
+    held, working = _lane_bytes(k)
+    return (n * held + working) / _MB + _cluster_mb(k, memory_limit_mb)
+
+
+def throws_within(memory_limit_mb: float, k: int, extra_bytes_per_throw: int = 0) -> int:
+    """Most throws of ``k`` stones one :func:`simulate_batch` call can take within
+    ``memory_limit_mb`` [MB], when the caller holds ``extra_bytes_per_throw`` more per throw
+    (0 if not even one fits)."""
+    held, working = _lane_bytes(k)
+    room = (memory_limit_mb - _cluster_mb(k, memory_limit_mb)) * _MB - working
+    return max(int(room // (held + extra_bytes_per_throw)), 0)
+
+
+def _throws(
+    y0: ArrayLike, speed: ArrayLike, heading: ArrayLike, x0: ArrayLike
+) -> tuple[tuple[NDArray, ...], int]:
+    """The four arguments as real arrays (no copy of broadcast scalars) and their common
+    length N; ``InvalidParameter`` for non-real values, more than one dimension, or lengths
+    that do not broadcast."""
+    names = ("y0", "speed", "heading", "x0")
+    arrays = tuple(
+        real_array(name, a) for name, a in zip(names, (y0, speed, heading, x0), strict=True)
+    )
+    for name, a in zip(names, arrays, strict=True):
+        if a.ndim > 1:
+            raise InvalidParameter(name, f"an array of shape {a.shape}", "scalars or 1-D")
+    try:
+        (n,) = np.broadcast_shapes(*(np.atleast_1d(a).shape for a in arrays))
+    except ValueError as error:
+        shapes = ", ".join(f"{name} {np.shape(a)}" for name, a in zip(names, arrays, strict=True))
+        raise InvalidParameter(
+            "y0, speed, heading, x0",
+            f"shapes {shapes}",
+            "lengths that broadcast together (each 1 or the same N)",
+        ) from error
+    return arrays, int(n)
+
+
+def _chunk_of(arrays: tuple[NDArray, ...], n: int, start: int, stop: int) -> list[NDArray]:
+    """Rows start..stop of the four arguments broadcast to length ``n``, as float copies."""
+    out = []
+    for a in arrays:
+        full = np.broadcast_to(np.atleast_1d(a), (n,))
+        out.append(np.array(full[start:stop], dtype=float))
+    return out
+
+
+def _check_throws(
+    y0: NDArray, speed: NDArray, heading: NDArray, x0: NDArray, first_index: int
+) -> None:
+    for name, a in zip(("y0", "speed", "heading", "x0"), (y0, speed, heading, x0), strict=True):
+        bad = ~np.isfinite(a)
+        if name == "speed":
+            bad |= (a < 0.0) | (a > MAX_SPEED_M_S)
         if np.any(bad):
             q = int(np.argmax(bad))
-            bound = "a finite number >= 0" if name == "speed" else "a finite number"
-            raise InvalidParameter(f"{name}[{q}]", float(a[q]), bound)
-    return tuple(arrays)
+            bound = (
+                f"a finite number in [0, {MAX_SPEED_M_S:g}] m/s (see sim.params.MAX_SPEED_M_S)"
+                if name == "speed"
+                else "a finite number"
+            )
+            raise InvalidParameter(f"{name}[{q + first_index}]", float(a[q]), bound)
 
 
 def simulate_batch(
@@ -376,12 +596,13 @@ def simulate_batch(
     *,
     dynamics: StoneDynamics | None = None,
     max_events: int = 5_000,
+    memory_limit_mb: float = BATCH_MEMORY_LIMIT_MB,
 ) -> BatchResult:
     """Simulate N throws, each against the same resting layout, exactly as :func:`simulate`.
 
     Args:
         y0: Release y of each throw in [m], shape (N,) or scalar (broadcast together).
-        speed: Release speed U0 in [m/s], >= 0.
+        speed: Release speed U0 in [m/s], in [0, MAX_SPEED_M_S] (10 m/s).
         heading: Release heading phi0 in [rad] from +x, counter-clockwise positive.
         layout_xy: Centres (M, 2) of the resting stones in [m]; may be empty.
         sheet: Sheet parameters (the paper's by default).
@@ -390,47 +611,91 @@ def simulate_batch(
         dynamics: Stone motion model; default the straight-line glide of ``stone``.
         max_events: Cap on the events of each throw: its event steps plus the units of work of
             its cluster impacts (:mod:`sim.cluster_impact`); :class:`EventLimitExceeded` beyond.
+        memory_limit_mb: Bound on the memory the call holds at once [MB]
+            (:data:`BATCH_MEMORY_LIMIT_MB`); the throws are run in chunks that keep to it.
 
     Returns:
-        BatchResult with the thrown stone at index 0 and the layout stones after it in order.
+        BatchResult with the thrown stone at index 0 and the layout stones after it in order;
+        N = 0 throws give empty arrays of the same layout.
 
     Raises:
-        InvalidParameter: Bad shapes, NaN/inf, negative speed, a stone out of play at the start.
+        InvalidParameter: Bad shapes or lengths, non-real values, NaN/inf, a speed out of range,
+            a stone out of play at the start.
         OverlappingStones: Two layout stones, or a thrown stone and a layout stone, overlap (the
             error's note names the throw).
+        ResourceLimitExceeded: The outputs alone would exceed ``memory_limit_mb`` (raised before
+            anything is allocated; the message says how many throws fit).
+        EventLimitExceeded: A throw needs more than ``max_events`` events (naming the throw).
     """
-    x0 = sheet.throw_line_m if x0 is None else x0
-    y0, speed, heading, x0 = _throws(y0, speed, heading, x0)
+    require_sheet(sheet)
+    require_stone(stone)
+    max_events = check_max_events(max_events)
+    limit_mb = check_memory_limit(memory_limit_mb)
+    dynamics = require_dynamics(dynamics, stone)
+    arrays, n = _throws(y0, speed, heading, sheet.throw_line_m if x0 is None else x0)
     layout = as_points("layout_xy", layout_xy)
     check_stones(layout, np.zeros_like(layout), sheet, stone, ("layout_xy", "layout velocity"))
-    start = np.stack([x0, y0], axis=-1)
-    check_stones(start, np.zeros_like(start), sheet, stone, ("release (x0, y0)", "v"), False)
-    if len(layout):
-        gap = np.hypot(*(start[:, None, :] - layout[None, :, :]).transpose(2, 0, 1))
-        close = gap < 2.0 * stone.radius_m - OVERLAP_TOL_M
-        if np.any(close):
-            q, m = np.unravel_index(int(np.argmax(close)), close.shape)
-            error = OverlappingStones(0, int(m) + 1, float(gap[q, m]), 2.0 * stone.radius_m)
-            error.add_note(f"throw {q}: release ({x0[q]:g}, {y0[q]:g}) m")
-            raise error
-    dynamics = dynamics or StraightLineDynamics.for_stone(stone)
-    n, k = len(y0), len(layout) + 1
-    if k == 1 and isinstance(dynamics, StraightLineDynamics):
-        return _straight_glide(x0, y0, speed, heading, sheet, stone, dynamics.deceleration_m_s2)
-    position = np.empty((n, k, 2))
-    position[:, 0], position[:, 1:] = start[:, :], layout
-    velocity = np.zeros((n, k, 2))
-    velocity[:, 0, 0], velocity[:, 0, 1] = speed * np.cos(heading), speed * np.sin(heading)
-    if k == 1:
-        return _free_glide(position, velocity, sheet, stone, dynamics)
-    chunk = max(1, _PAIRS_PER_CHUNK // (k * (k - 1) // 2))
-    parts = [
-        run_lanes(
-            position[s : s + chunk], velocity[s : s + chunk], sheet, stone, dynamics, max_events
+    k = len(layout) + 1
+    need_mb = batch_memory_mb(n, k, limit_mb)
+    if need_mb > limit_mb:
+        fit = throws_within(limit_mb, k)
+        raise ResourceLimitExceeded(
+            "batch memory",
+            need_mb,
+            limit_mb,
+            "MB",
+            f"{n} throws of {k} stones; at most {fit} fit, so simulate the throws in parts "
+            "or pass memory_limit_mb to simulate_batch",
         )
-        for s in range(0, n, chunk)
-    ]
-    return BatchResult(*(np.concatenate(field) for field in zip(*parts, strict=True)))
+    held, working = _lane_bytes(k)
+    cluster_mb = _cluster_mb(k, limit_mb)
+    room = (limit_mb - cluster_mb) * _MB - n * held
+    chunk = max(1, min(n, int(room // working), _PAIRS_PER_CHUNK // max(k * (k - 1) // 2, 1)))
+    # Validate every throw before simulating any (errors name the first bad throw).
+    for s in range(0, n, chunk):
+        y, u, h, x = _chunk_of(arrays, n, s, min(s + chunk, n))
+        _check_throws(y, u, h, x, s)
+        start = np.stack([x, y], axis=-1)
+        check_stones(
+            start, np.zeros_like(start), sheet, stone, ("release (x0, y0)", "v"), False,
+            first_index=s,
+        )  # fmt: skip
+        if len(layout):
+            gap = np.hypot(*(start[:, None, :] - layout[None, :, :]).transpose(2, 0, 1))
+            close = gap < 2.0 * stone.radius_m - OVERLAP_TOL_M
+            if np.any(close):
+                q, m = np.unravel_index(int(np.argmax(close)), close.shape)
+                error = OverlappingStones(0, int(m) + 1, float(gap[q, m]), 2.0 * stone.radius_m)
+                error.add_note(f"throw {q + s}: release ({x[q]:g}, {y[q]:g}) m")
+                raise error
+    final_xy = np.empty((n, k, 2))
+    in_play = np.empty((n, k), dtype=bool)
+    collisions = np.empty(n, dtype=int)
+    rest_time = np.empty(n)
+    for s in range(0, n, chunk):
+        y, u, h, x = _chunk_of(arrays, n, s, min(s + chunk, n))
+        if k == 1 and isinstance(dynamics, StraightLineDynamics):
+            part = _straight_glide(x, y, u, h, sheet, stone, dynamics.deceleration_m_s2)
+        else:
+            position = np.empty((len(y), k, 2))
+            position[:, 0, 0], position[:, 0, 1] = x, y
+            position[:, 1:] = layout
+            velocity = np.zeros((len(y), k, 2))
+            velocity[:, 0, 0], velocity[:, 0, 1] = u * np.cos(h), u * np.sin(h)
+            if k == 1:
+                part = _free_glide(position, velocity, sheet, stone, dynamics)
+            else:
+                try:
+                    part = run_lanes(
+                        position, velocity, sheet, stone, dynamics, max_events,
+                        cluster_memory_mb=cluster_mb,
+                    )  # fmt: skip
+                except EventLimitExceeded as error:
+                    raise EventLimitExceeded(error.limit, error.time_s, error.lane + s) from None
+        stop = s + len(y)
+        final_xy[s:stop], in_play[s:stop] = part.final_xy, part.in_play
+        collisions[s:stop], rest_time[s:stop] = part.collisions, part.rest_time_s
+    return BatchResult(final_xy, in_play, collisions, rest_time)
 
 
 def _free_glide(
@@ -449,7 +714,9 @@ def _free_glide(
     back = dynamics.crossing_time(
         position, velocity, (1.0, 0.0), sheet.back_line_m + stone.radius_m
     )
+    bottom = dynamics.crossing_time(position, velocity, (-1.0, 0.0), stone.radius_m)
     leave = np.minimum(side, np.where(back < rest, back, np.inf))
+    leave = np.minimum(leave, np.where(bottom < rest, bottom, np.inf))
     duration = np.minimum(rest, leave)
     final_xy, _ = dynamics.advance(position, velocity, duration)
     in_play = ~(leave <= duration)
@@ -468,8 +735,9 @@ def _straight_glide(
     """Closed form of lone straight-line glides, on the path length s along u = (cos, sin).
 
     The stone stops after S = U^2 / (2a) unless it first touches a side line (|y| reaches
-    w/2 - r, at s = (w/2 - r - y0 sign(u_y)) / |u_y| <= S) or passes wholly beyond the back line
-    (x - r reaches the back line at s = (back + r - x0) / u_x < S); then it stays there.
+    w/2 - r, at s = (w/2 - r - y0 sign(u_y)) / |u_y| <= S), passes wholly beyond the back line
+    (x - r reaches the back line at s = (back + r - x0) / u_x < S) or wholly behind the bottom
+    line (x + r reaches 0 at s = (x0 + r) / -u_x < S); then it stays there.
     """
     ux, uy = np.cos(heading), np.sin(heading)
     rest_path = speed * speed / (2.0 * deceleration)
@@ -479,11 +747,15 @@ def _straight_glide(
     side = np.divide(to_side, sideways, out=np.full_like(y0, np.inf), where=moving & (uy != 0))
     to_back = sheet.back_line_m + stone.radius_m - x0
     back = np.divide(to_back, ux, out=np.full_like(x0, np.inf), where=moving & (ux > 0.0))
+    to_bottom = x0 + stone.radius_m
+    bottom = np.divide(to_bottom, -ux, out=np.full_like(x0, np.inf), where=moving & (ux < 0.0))
     leaves_side = side <= rest_path
     leaves_back = back < rest_path
+    leaves_bottom = bottom < rest_path
     path = np.where(leaves_side, side, rest_path)
     path = np.where(leaves_back & (back < path), back, path)
-    out = leaves_side | leaves_back
+    path = np.where(leaves_bottom & (bottom < path), bottom, path)
+    out = leaves_side | leaves_back | leaves_bottom
     final_xy = np.stack([x0 + ux * path, y0 + uy * path], axis=-1)[:, None, :]
     root = np.sqrt(np.maximum(speed * speed - 2.0 * deceleration * path, 0.0))
     time = np.divide(2.0 * path, speed + root, out=speed / deceleration, where=out)

@@ -66,12 +66,19 @@ __all__ = [
     "resolve_cluster",
     "resolve_clusters",
     "ClusterBatch",
+    "CLUSTER_WORKING_MB",
+    "impact_memory_mb",
 ]
 
 TOUCH_TOL_M = 1e-9
 """Centres within 2r + this [m] touch and act together in one impact (contacts are located to
 ~1e-12 m, so a stone that reached its contact is well inside; the overlap tolerance of the
 layout check is the same 1e-9 m)."""
+
+CLUSTER_WORKING_MB = 64.0
+"""Default bound on the working memory of one call of :func:`resolve_clusters` [MB]: more
+impacts than fit are solved in parts, one after the other (the impacts are independent, so the
+results are the same)."""
 
 DEFAULT_MAX_EVENTS = 10_000
 """Default budget of work units (contact-set changes) of one impact of :func:`resolve_cluster`
@@ -389,17 +396,28 @@ def resolve_clusters(
     restitution: float,
     budget: ArrayLike,
     tol: float = TOUCH_TOL_M,
+    memory_mb: float = CLUSTER_WORKING_MB,
 ) -> ClusterBatch:
     """Resolve L simultaneous impacts of N stones each, ``position``/``velocity`` (L, N, 2).
 
     Inputs must be valid (see :func:`resolve_cluster`). ``budget`` (L,) is each impact's
     allowance of work units (see the module docstring); an impact that needs more stops there
-    and is flagged ``failed``.
+    and is flagged ``failed``. The impacts are solved in parts of as many as fit ``memory_mb``
+    of working memory (at least one; :func:`impact_memory_mb`), which changes nothing in the
+    results (the impacts are independent).
     """
     p = np.asarray(position, dtype=float)
     v0 = np.asarray(velocity, dtype=float)
     lanes, n = p.shape[:2]
     budget = np.broadcast_to(np.asarray(budget, dtype=np.int64), (lanes,))
+    part = max(1, int(memory_mb * 1e6 // _impact_bytes(n)))
+    if lanes > part:  # impacts are independent: solve them in parts that fit the memory bound
+        parts = [
+            resolve_clusters(p[s : s + part], v0[s : s + part], radius, restitution,
+                             budget[s : s + part], tol, memory_mb)
+            for s in range(0, lanes, part)
+        ]  # fmt: skip
+        return _joined(parts)
     first, second, normal, valid = _contacts(p, radius, tol)
     c = first.shape[1]
     g = np.zeros((lanes, c, 2 * n))
@@ -428,6 +446,37 @@ def resolve_clusters(
         state.u.reshape(lanes, n, 2), first, second, valid, normal, w0, state.j, work,
         work > budget,
     )  # fmt: skip
+
+
+def impact_memory_mb(n: int) -> float:
+    """Working memory [MB] one impact of ``n`` stones may need (the least a part can hold)."""
+    return _impact_bytes(n) / 1e6
+
+
+def _impact_bytes(n: int) -> int:
+    """Bound on the working bytes of one impact of N stones: its pairs (~10 arrays of N(N-1)/2),
+    the sampled closed form (~40 arrays of 32 samples per contact) and the contact matrices, for
+    at most 3N contacts (equal discs that do not overlap touch at most 6 others each)."""
+    pairs = n * (n - 1) // 2
+    c = min(pairs, 3 * n)
+    return 8 * (10 * pairs + 40 * _SAMPLES * c + 6 * c * c + 4 * c * n) + 1024
+
+
+def _joined(parts: list[ClusterBatch]) -> ClusterBatch:
+    """The parts as one batch, their contact axes padded (zero, invalid) to the widest."""
+    c = max(x.first.shape[1] for x in parts)
+    fields = {}
+    for name in ClusterBatch._fields:
+        arrays = [getattr(x, name) for x in parts]
+        if name in _CONTACT_FIELDS:
+            arrays = [
+                np.pad(a, [(0, 0), (0, c - a.shape[1])] + [(0, 0)] * (a.ndim - 2)) for a in arrays
+            ]
+        fields[name] = np.concatenate(arrays)
+    return ClusterBatch(**fields)
+
+
+_CONTACT_FIELDS = ("first", "second", "valid", "normal", "normal_speed_m_s", "impulse_per_mass_m_s")
 
 
 def _coast(state: _Lanes, rows: NDArray, running: NDArray, work: NDArray) -> None:

@@ -14,9 +14,19 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from robots._validate import finite, positive
+from robots._validate import positive
 from robots.errors import InvalidParameter, UnreachableTarget
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
+from sim.batch import as_points, position_bounds
+from sim.params import (
+    MAX_SPEED_M_S,
+    PAPER_SHEET,
+    PAPER_STONE,
+    Sheet,
+    Stone,
+    real,
+    require_sheet,
+    require_stone,
+)
 from sim.throw import Throw
 
 __all__ = ["HitSolution", "aim_draw", "aim_hit", "check_in_play"]
@@ -48,21 +58,35 @@ class HitSolution(NamedTuple):
 def check_in_play(name: str, x: float, y: float, sheet: Sheet, stone: Stone) -> None:
     """Raise :class:`InvalidParameter` unless a stone centred at (x, y) [m] is in play.
 
-    In play means clear of both side lines (|y| + r < w/2) and not wholly beyond the back line
-    (x - r <= back line), and not behind the bottom line (x - r >= 0).
+    In play is the simulator's rule (:func:`sim.batch.position_bounds`): clear of both side
+    lines (|y| + r < w/2), not wholly beyond the back line (x - r <= back line) and not wholly
+    behind the bottom line (x + r >= 0).
     """
-    x = finite(f"{name} x", x)
-    y = finite(f"{name} y", y)
-    r = stone.radius_m
-    y_max = sheet.half_width_m - r
+    require_sheet(sheet)
+    require_stone(stone)
+    x = real(f"{name} x", x)
+    y = real(f"{name} y", y)
+    x_min, x_max, y_max = position_bounds(sheet, stone)
     if not abs(y) < y_max:
         raise InvalidParameter(
             f"{name} y", y, f"|y| < {y_max:g} m (on the sheet, clear of the side lines)"
         )
-    if not r <= x <= sheet.back_line_m + r:
+    if not x_min <= x <= x_max:
         raise InvalidParameter(
-            f"{name} x", x, f"in [{r:g}, {sheet.back_line_m + r:g}] m (on the sheet)"
+            f"{name} x",
+            x,
+            f"in [{x_min:g}, {x_max:g}] m (in play: neither wholly behind the bottom line nor "
+            "wholly beyond the back line)",
         )
+
+
+def _pair(name: str, value: object) -> tuple[float, float]:
+    """``value`` as an (x, y) pair of finite reals, or InvalidParameter."""
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
+        raise InvalidParameter(name, value, "a pair (x, y) [m]")
+    if len(value) != 2:
+        raise InvalidParameter(name, value, f"a pair (x, y) [m], not {len(value)} numbers")
+    return real(f"{name} x", value[0]), real(f"{name} y", value[1])
 
 
 def aim_draw(
@@ -80,12 +104,16 @@ def aim_draw(
     and U_0 = sqrt(2 a L) with L the distance from release to goal.
 
     Args:
-        x_goal, y_goal: Rest position of the stone in [m]; must be in play.
+        x_goal: Rest x of the stone in [m]; must be in play.
+        y_goal: Rest y of the stone in [m]; must be in play.
         y0: Release y in [m].
         x0: Release x in [m]; defaults to the throw line.
-        sheet, stone: Sheet and stone parameters.
+        sheet: Sheet parameters.
+        stone: Stone parameters.
     """
-    x0 = sheet.throw_line_m if x0 is None else finite("x0", x0)
+    require_sheet(sheet)
+    require_stone(stone)
+    x0 = sheet.throw_line_m if x0 is None else real("x0", x0)
     check_in_play("target", x_goal, y_goal, sheet, stone)
     check_in_play("release", x0, y0, sheet, stone)
     dx, dy = x_goal - x0, y_goal - y0
@@ -146,28 +174,34 @@ def aim_hit(
         x0: Release x [m]; defaults to the throw line.
         others_xy: (K, 2) other resting stones whose paths must stay clear [m].
         solution: ``"auto"``, ``"paper"`` or ``"other"``.
-        sheet, stone: Sheet and stone parameters; the model needs ``stone.restitution == 1``.
+        sheet: Sheet parameters.
+        stone: Stone parameters; the model needs ``stone.restitution == 1``.
 
     Raises:
         InvalidParameter: a position off the sheet, D <= 0, restitution != 1, or a bad option.
         UnreachableTarget: no contact geometry, no branch reaches from the release line, or
             every branch is blocked.
     """
-    if solution not in ("auto", "paper", "other"):
+    if not isinstance(solution, str) or solution not in ("auto", "paper", "other"):
         raise InvalidParameter("solution", solution, "one of 'auto', 'paper', 'other'")
+    require_sheet(sheet)
+    require_stone(stone)
     if stone.restitution != 1.0:
         raise InvalidParameter(
             "restitution", stone.restitution, "== 1 (eq 21-29 assume a perfectly elastic impact)"
         )
-    x0 = sheet.throw_line_m if x0 is None else finite("x0", x0)
-    p2 = np.array([finite("struck x", struck_xy[0]), finite("struck y", struck_xy[1])])
-    g = np.array(
-        [finite("thrown goal x", thrown_goal_xy[0]), finite("thrown goal y", thrown_goal_xy[1])]
-    )
-    travel = positive("struck_travel", struck_travel)
-    check_in_play("struck stone", *p2, sheet, stone)
-    check_in_play("thrown goal", *g, sheet, stone)
-    others = np.asarray(others_xy, dtype=float).reshape(-1, 2)
+    x0 = sheet.throw_line_m if x0 is None else real("x0", x0)
+    p2 = np.array(_pair("struck", struck_xy))
+    g = np.array(_pair("thrown goal", thrown_goal_xy))
+    travel = positive("struck_travel", real("struck_travel", struck_travel))
+    longest = stone.glide_distance_m(MAX_SPEED_M_S)
+    if travel > longest:
+        raise InvalidParameter(
+            "struck_travel", struck_travel, f"<= {longest:.4g} m (the glide at MAX_SPEED_M_S)"
+        )
+    check_in_play("struck stone", p2[0], p2[1], sheet, stone)
+    check_in_play("thrown goal", g[0], g[1], sheet, stone)
+    others = as_points("others_xy", others_xy)
     for k, (ox, oy) in enumerate(others):
         check_in_play(f"other stone {k}", ox, oy, sheet, stone)
 

@@ -27,8 +27,11 @@ not describe); the event cap then raises :class:`robots.errors.EventLimitExceede
 counts the work inside cluster impacts too (each change of the contact set), so it trips after
 a bounded amount of computation even for a large touching pack.
 
-Out of play: a stone touching a side line (|y| + r >= w/2) or wholly beyond the back line
-(x - r > back line) is removed at that instant, stays where it left and takes no further part.
+Out of play: a stone touching a side line (|y| + r >= w/2), wholly beyond the back line
+(x - r > back line) or wholly behind the bottom line (x + r < 0, the sheet's end at x = 0) is
+removed at that instant, stays where it left and takes no further part. The single, batch and
+closed-form paths apply the same rule, and a layout or release is accepted where a stone is in
+play by it (:func:`sim.batch.check_stones`).
 """
 
 from __future__ import annotations
@@ -41,9 +44,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robots.errors import InvalidParameter
-from sim.batch import LaneStep, as_points, check_stones, run_lanes
-from sim.dynamics import StoneDynamics, StraightLineDynamics
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
+from sim.batch import (
+    LaneStep,
+    as_points,
+    check_max_events,
+    check_stones,
+    real_array,
+    require_dynamics,
+    run_lanes,
+)
+from sim.dynamics import StoneDynamics
+from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone, real, require_sheet, require_stone
 from sim.scoring import Score, check_teams, score
 from sim.throw import Throw
 
@@ -80,7 +91,8 @@ class OutEvent(NamedTuple):
         time_s: Time it left play in [s].
         index: Index of the stone.
         position_xy: Its centre (x, y) in [m] when it left (where it stays).
-        line: ``"side"`` (touched a side line) or ``"back"`` (passed wholly beyond the back line).
+        line: ``"side"`` (touched a side line), ``"back"`` (passed wholly beyond the back line)
+            or ``"bottom"`` (passed wholly behind the bottom line).
     """
 
     time_s: float
@@ -125,19 +137,22 @@ class SimulationResult:
         return len(self.events)
 
     def _state(self, times: ArrayLike, limit: str) -> tuple[NDArray, NDArray]:
-        t = np.asarray(times, dtype=float)
+        t = real_array("times", times)
         if not np.all(np.isfinite(t)) or np.any(t < 0.0):
             raise InvalidParameter("times", times, "finite times >= 0 [s]")
-        if limit not in ("after", "before"):
+        if not isinstance(limit, str) or limit not in ("after", "before"):
             raise InvalidParameter("limit", limit, "'after' or 'before'")
         side = "right" if limit == "after" else "left"
+        # After the last event every stone is at rest (or out): the state no longer changes, so
+        # later times are taken at that event (a huge time would only overflow the glide).
+        t = np.minimum(t, self.event_times_s[-1])
         k = np.maximum(np.searchsorted(self.event_times_s, t, side=side) - 1, 0)
         duration = (t - self.event_times_s[k])[..., None]
         return self.dynamics.advance(self._positions[k], self._velocities[k], duration)
 
     def sample(self, times: ArrayLike) -> NDArray:
         """Centres (T, M, 2) in [m] at ``times`` (T,) [s] >= 0, exact (no interpolation)."""
-        return self._state(np.atleast_1d(times), "after")[0]
+        return self._state(np.atleast_1d(real_array("times", times)), "after")[0]
 
     def sample_velocity(self, times: ArrayLike, limit: str = "after") -> NDArray:
         """Velocities (T, M, 2) in [m/s] at ``times`` (T,) [s] >= 0.
@@ -145,15 +160,15 @@ class SimulationResult:
         At the instant of an impact the velocity jumps; ``limit`` chooses the one just
         ``"after"`` every impact at that instant (default) or just ``"before"`` them.
         """
-        return self._state(np.atleast_1d(times), limit)[1]
+        return self._state(np.atleast_1d(real_array("times", times)), limit)[1]
 
     def position_at(self, time_s: float) -> NDArray:
         """Centres (M, 2) in [m] at ``time_s`` [s] >= 0."""
-        return self._state(float(time_s), "after")[0]
+        return self._state(real("time_s", time_s), "after")[0]
 
     def velocity_at(self, time_s: float, limit: str = "after") -> NDArray:
         """Velocities (M, 2) in [m/s] at ``time_s`` [s] >= 0 (``limit`` as in sample_velocity)."""
-        return self._state(float(time_s), limit)[1]
+        return self._state(real("time_s", time_s), limit)[1]
 
     def score(self, relative_to: str = "own") -> Score:
         """Score of the end with these final positions (needs ``teams``)."""
@@ -196,13 +211,16 @@ def simulate(
             and value named).
         OverlappingStones: Two stones closer than 2r - 1e-9 m at the start.
     """
+    require_sheet(sheet)
+    require_stone(stone)
+    max_events = check_max_events(max_events)
+    dynamics = require_dynamics(dynamics, stone)
     p = as_points("positions", positions)
     v = as_points("velocities", velocities)
     if v.shape != p.shape:
         raise InvalidParameter("velocities", f"shape {v.shape}", f"shape {p.shape} (as positions)")
     check_stones(p, v, sheet, stone)
     labels = None if teams is None else check_teams(teams, len(p))
-    dynamics = dynamics or StraightLineDynamics.for_stone(stone)
     steps: list[LaneStep] = []
     outcome = run_lanes(p[None], v[None], sheet, stone, dynamics, max_events, record=steps)
     events, outs = [], []
@@ -254,6 +272,8 @@ def simulate_throw(
     The thrown stone is index 0, the layout stones follow in order; ``teams``, if given, has
     M + 1 labels in that order. See :func:`simulate` for the rest.
     """
+    if not isinstance(throw, Throw):
+        raise InvalidParameter("throw", type(throw).__name__, "a sim.Throw(x0, y0, speed, heading)")
     layout = as_points("layout_xy", layout_xy)
     positions = np.vstack([[throw.x0, throw.y0], layout])
     velocities = np.zeros_like(positions)

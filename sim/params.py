@@ -7,14 +7,66 @@ centre line meets the bottom line, +x towards the house, +y to the left.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from robots._validate import finite, in_range, non_negative, positive
 from robots.errors import InvalidParameter
 
-__all__ = ["Sheet", "Stone", "PAPER_SHEET", "PAPER_STONE", "WCF_SHEET", "WCF_STONE", "GRAVITY"]
+__all__ = [
+    "Sheet",
+    "Stone",
+    "PAPER_SHEET",
+    "PAPER_STONE",
+    "WCF_SHEET",
+    "WCF_STONE",
+    "GRAVITY",
+    "MAX_SPEED_M_S",
+    "MAX_COORDINATE_M",
+    "real",
+    "require_sheet",
+    "require_stone",
+]
 
 GRAVITY = 9.81
 """Gravitational acceleration in [m/s^2]."""
+
+MAX_SPEED_M_S = 10.0
+"""Largest stone speed the simulator accepts [m/s]. A curling stone is delivered at a few m/s
+(the hardest takeouts leave the hand at roughly 4 m/s, the paper's robot is limited to
+2.7 m/s), and at 10 m/s a stone with the WCF stone's friction (mu = 0.0076) would glide
+U^2 / (2 mu g) = 670 m, 15 sheet lengths: beyond this the glide and impact models describe
+nothing physical, and in floating point a speed like 1e155 overflows its square."""
+
+MAX_COORDINATE_M = 100.0
+"""Largest |x| or |y| of a position the simulator accepts [m]. The longest sheet is the WCF's
+45.72 m and the widest 5 m, so a coordinate beyond 100 m is on no sheet (each sheet then
+checks its own lines)."""
+
+
+def real(name: str, value: Any) -> float:
+    """``value`` as a finite float; ``InvalidParameter`` for a bool, a string, or a non-finite
+    or non-real value (naming ``name``)."""
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        raise InvalidParameter(name, value, "a finite real number")
+    if isinstance(value, complex | np.complexfloating):
+        raise InvalidParameter(name, value, "a finite real number")
+    return finite(name, value)
+
+
+def require_sheet(value: Any, name: str = "sheet") -> Sheet:
+    """``value`` if it is a :class:`Sheet`, else ``InvalidParameter`` naming ``name``."""
+    if not isinstance(value, Sheet):
+        raise InvalidParameter(name, type(value).__name__, "a sim.params.Sheet")
+    return value
+
+
+def require_stone(value: Any, name: str = "stone") -> Stone:
+    """``value`` if it is a :class:`Stone`, else ``InvalidParameter`` naming ``name``."""
+    if not isinstance(value, Stone):
+        raise InvalidParameter(name, type(value).__name__, "a sim.params.Stone")
+    return value
 
 
 @dataclass(frozen=True)
@@ -43,8 +95,15 @@ class Sheet:
     def __post_init__(self) -> None:
         if self.back_line_m is None:
             object.__setattr__(self, "back_line_m", self.length_m)
+        for name in self.__dataclass_fields__:
+            object.__setattr__(self, name, real(name, getattr(self, name)))
         positive("length_m", self.length_m)
         positive("width_m", self.width_m)
+        for name in ("length_m", "width_m"):
+            if getattr(self, name) > MAX_COORDINATE_M:
+                raise InvalidParameter(
+                    name, getattr(self, name), f"<= {MAX_COORDINATE_M:g} m (see MAX_COORDINATE_M)"
+                )
         non_negative("start_line_m", self.start_line_m)
         in_range("throw_line_m", self.throw_line_m, 0.0, self.length_m)
         if self.start_line_m >= self.throw_line_m:
@@ -95,6 +154,8 @@ class Stone:
     restitution: float = 1.0
 
     def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            object.__setattr__(self, name, real(name, getattr(self, name)))
         positive("radius_m", self.radius_m)
         positive("mass_kg", self.mass_kg)
         positive("friction_force_n", self.friction_force_n)
@@ -113,8 +174,16 @@ class Stone:
         return self.friction_force_n / (self.mass_kg * GRAVITY)
 
     def glide_distance_m(self, speed_m_s: float) -> float:
-        """Distance in [m] a stone launched at ``speed_m_s`` [m/s] glides to rest: U^2 / (2a)."""
-        speed = finite("speed_m_s", speed_m_s)
+        """Distance in [m] a stone launched at ``speed_m_s`` [m/s] glides to rest: U^2 / (2a).
+
+        Raises:
+            InvalidParameter: ``speed_m_s`` outside [0, MAX_SPEED_M_S].
+        """
+        speed = real("speed_m_s", speed_m_s)
+        if not 0.0 <= speed <= MAX_SPEED_M_S:
+            raise InvalidParameter(
+                "speed_m_s", speed_m_s, f"in [0, {MAX_SPEED_M_S:g}] m/s (see MAX_SPEED_M_S)"
+            )
         return speed * speed / (2.0 * self.deceleration_m_s2)
 
 

@@ -5,9 +5,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from robots._validate import finite, non_negative
+from robots.errors import InvalidParameter
+from sim.params import MAX_COORDINATE_M, MAX_SPEED_M_S, real
 
-__all__ = ["Throw"]
+__all__ = ["Throw", "MAX_HEADING_RAD"]
+
+MAX_HEADING_RAD = 1e6
+"""Largest |heading| [rad] accepted before wrapping. A float near 1e6 is resolved to 1.2e-10 rad,
+finer than anything the simulator resolves; much larger values carry no heading at all (the
+spacing of floats near 1e16 exceeds 2 pi)."""
 
 
 @dataclass(frozen=True)
@@ -15,11 +21,14 @@ class Throw:
     """Position and velocity of the stone at release, in the sheet frame S.
 
     Attributes:
-        x0: Release x (normally the throw line l_throw) in [m].
-        y0: Release y in [m].
-        speed: Release speed U0 in [m/s], >= 0.
+        x0: Release x (normally the throw line l_throw) in [m], |x0| <= MAX_COORDINATE_M.
+        y0: Release y in [m], |y0| <= MAX_COORDINATE_M (each sheet checks its own lines).
+        speed: Release speed U0 in [m/s], in [0, MAX_SPEED_M_S] (10 m/s; see sim.params).
         heading: Release heading phi0 in [rad], measured from +x, counter-clockwise positive,
             wrapped to (-pi, pi].
+
+    Raises:
+        InvalidParameter: A value that is not a finite real number, or outside its range.
     """
 
     x0: float
@@ -28,10 +37,27 @@ class Throw:
     heading: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "x0", finite("x0", self.x0))
-        object.__setattr__(self, "y0", finite("y0", self.y0))
-        object.__setattr__(self, "speed", non_negative("speed", self.speed))
-        heading = finite("heading", self.heading)
+        for name in ("x0", "y0"):
+            value = real(name, getattr(self, name))
+            if abs(value) > MAX_COORDINATE_M:
+                raise InvalidParameter(
+                    name, value, f"|{name}| <= {MAX_COORDINATE_M:g} m (on a curling sheet)"
+                )
+            object.__setattr__(self, name, value)
+        speed = real("speed", self.speed)
+        if speed < 0.0:
+            raise InvalidParameter("speed", self.speed, ">= 0")
+        if speed > MAX_SPEED_M_S:
+            raise InvalidParameter(
+                "speed",
+                self.speed,
+                f"in [0, {MAX_SPEED_M_S:g}] m/s (a curling stone never moves faster; "
+                "see sim.params.MAX_SPEED_M_S)",
+            )
+        object.__setattr__(self, "speed", speed)
+        heading = real("heading", self.heading)
+        if abs(heading) > MAX_HEADING_RAD:
+            raise InvalidParameter("heading", self.heading, f"|heading| <= {MAX_HEADING_RAD:g} rad")
         wrapped = math.atan2(math.sin(heading), math.cos(heading))
         object.__setattr__(self, "heading", math.pi if wrapped == -math.pi else wrapped)
 

@@ -186,3 +186,56 @@ def test_batch_equals_per_throw_in_a_crowded_house():
             before = result.velocity_at(event.time_s, "before")
             both_moving += bool(np.any(before[event.i]) and np.any(before[event.j]))
     assert both_moving > 0
+
+
+def _crowded_layout():
+    """15 stones scattered in the house and a touching pair in front of it (cluster impacts)."""
+    layout = scatter(np.random.default_rng(11), 15, (7.5, 9.9), 0.6, 2 * R)
+    return np.vstack([layout, [[6.5, 0.3], [6.5 + 2 * R, 0.3]]])
+
+
+def test_batch_within_a_memory_limit_is_chunked_and_identical():
+    """1500 throws into 17 stones with a 12 MB limit run in 7 chunks of ~230 throws: the
+    results are bit for bit those of one chunk (the lanes are independent), and the memory
+    the call allocates (tracemalloc, numpy included) stays below the limit."""
+    import tracemalloc
+
+    layout = _crowded_layout()
+    y0, speed, heading = random_throws(21, 1500, y=(-0.3, 0.5), speed=(1.0, 1.8))
+    whole = simulate_batch(y0, speed, heading, layout)
+    assert whole.collisions.max() >= 3
+    tracemalloc.start()
+    parts = simulate_batch(y0, speed, heading, layout, memory_limit_mb=12.0)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    for a, b in zip(whole, parts, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert peak <= 12e6
+
+
+def test_cluster_impacts_solved_in_parts_are_identical():
+    """Forty cluster impacts solved one by one (a tiny working-memory bound) equal the same
+    impacts solved together, bit for bit."""
+    from sim.cluster_impact import resolve_clusters
+
+    rng = np.random.default_rng(4)
+    row = np.array([[9.0 + 2 * R * k, 0.0] for k in range(3)])
+    cut = rng.uniform(-1.0, 1.0, 40)
+    thrower = row[0] - 2 * R * np.stack([np.cos(cut), np.sin(cut)], axis=-1)
+    position = np.concatenate([thrower[:, None], np.broadcast_to(row, (40, 3, 2))], axis=1)
+    velocity = np.zeros_like(position)
+    velocity[:, 0] = rng.uniform(0.3, 1.5, (40, 1)) * np.stack([np.cos(cut), np.sin(cut)], -1)
+    together = resolve_clusters(position, velocity, R, 1.0, 10_000)
+    apart = resolve_clusters(position, velocity, R, 1.0, 10_000, memory_mb=1e-6)
+    for a, b in zip(together, apart, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_event_limit_names_the_throw_in_a_later_chunk(monkeypatch):
+    """With one throw per chunk, the throw that exceeds the cap is still named by its index in
+    the whole batch."""
+    monkeypatch.setattr(sim.batch, "_PAIRS_PER_CHUNK", 1)
+    stone = Stone(R, PAPER_STONE.mass_kg, PAPER_STONE.friction_force_n, restitution=0.0)
+    with pytest.raises(EventLimitExceeded) as info:
+        simulate_batch([-0.5, 0.0], 1.0, 0.0, [[7.0, 0.07]], x0=4.0, stone=stone, max_events=100)
+    assert info.value.lane == 1

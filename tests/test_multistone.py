@@ -10,6 +10,7 @@ from _layouts import scatter
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+import sim.batch
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
 from sim.dynamics import StraightLineDynamics
 from sim.multistone import simulate, simulate_throw
@@ -415,3 +416,68 @@ def test_no_stones_and_resting_stones():
     assert still.in_play.all() and still.rest_time_s == 0.0 and not still.events
     with pytest.raises(InvalidParameter, match="max_events = 0"):
         simulate([[6.0, 0.0]], [[1.0, 0.0]], max_events=0)
+
+
+class _Glide:
+    """The straight-line glide behind a plain object, so simulate_batch takes its general
+    lone-stone path (the free glide) instead of the straight-line closed form."""
+
+    def __init__(self):
+        self._inner = StraightLineDynamics(A)
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+@pytest.mark.parametrize("margin", [-1e-6, 1e-6])
+def test_bottom_line_is_a_boundary_in_every_path(margin):
+    """A stone thrown backwards (heading pi) from x0 = 3.3 m glides U^2 / (2a) = x0 + r + margin.
+    With margin > 0 it passes wholly behind the bottom line x = 0 (x + r < 0) and leaves play
+    there, staying at x = -r like a stone leaving over the back line; with margin < 0 it stops
+    in play at x = -r - margin. The per-throw engine, the batch engine (a far stone in the
+    layout makes it run), the straight-line closed form (empty sheet) and the free glide of
+    another dynamics object give the same flags and positions (to ROUND)."""
+    x0, glide = 3.3, 3.3 + R + margin
+    speed = math.sqrt(2 * A * glide)
+    leaves = margin > 0
+    expected_x = -R if leaves else x0 - glide
+    single = simulate_throw(Throw(x0, 0.0, speed, math.pi), [[9.0, 0.5]])
+    assert single.in_play[0] == (not leaves)
+    assert single.final_xy[0, 0] == pytest.approx(expected_x, abs=ROUND)
+    if leaves:
+        assert [(o.index, o.line) for o in single.out_events] == [(0, "bottom")]
+    for layout, dynamics in (([[9.0, 0.5]], None), ((), None), ((), _Glide())):
+        batch = sim.batch.simulate_batch(0.0, speed, math.pi, layout, x0=x0, dynamics=dynamics)
+        assert batch.in_play[0, 0] == (not leaves)
+        np.testing.assert_allclose(batch.final_xy[0, 0], [expected_x, 0.0], atol=ROUND)
+
+
+def test_a_valid_position_is_one_rule_everywhere():
+    """Around each line (bottom x = -r, back x = back + r, side |y| = w/2 - r, each just inside
+    and just outside), a position is accepted as a layout stone (simulate), as a release
+    (simulate_batch), as an aim target (check_in_play) and left in play by the engine (a stone
+    at rest there) alike."""
+    from sim.batch import position_bounds
+    from sim.inverse import check_in_play
+
+    x_min, x_max, y_max = position_bounds(PAPER_SHEET, PAPER_STONE)
+    assert (x_min, x_max, y_max) == (-R, PAPER_SHEET.back_line_m + R, 0.8 - R)
+    step = 1e-9
+    points = [(x, 0.0) for x in (x_min - step, x_min, x_max, x_max + step)]
+    points += [(5.0, y) for y in (y_max - step, y_max, -y_max + step, -y_max)]
+    for x, y in points:
+        inside = x_min <= x <= x_max and abs(y) < y_max
+        verdicts = []
+        for call, args in (
+            (simulate, ([[x, y]], [[0.0, 0.0]])),
+            (lambda y0, x0: sim.batch.simulate_batch(y0, 0.0, 0.0, x0=x0), (y, x)),
+            (check_in_play, ("p", x, y, PAPER_SHEET, PAPER_STONE)),
+        ):
+            try:
+                call(*args)
+                verdicts.append(True)
+            except InvalidParameter:
+                verdicts.append(False)
+        assert verdicts == [inside] * 3, (x, y, verdicts)
+        if inside:
+            assert simulate([[x, y]], [[0.0, 0.0]]).in_play[0]
