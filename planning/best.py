@@ -21,6 +21,7 @@ and the expected score is maximised.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -29,14 +30,47 @@ from typing import NamedTuple
 import numpy as np
 
 from planning.feasibility import RobotLimits, feasible_mask, paper_robot_limits
-from robots._validate import non_negative, positive
-from robots.errors import InfeasibleThrow, InvalidParameter
-from sim.batch import simulate_batch
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
+from robots._validate import non_negative
+from robots.errors import InfeasibleThrow, InvalidParameter, ResourceLimitExceeded
+from sim.batch import BATCH_MEMORY_LIMIT_MB, batch_memory_mb, simulate_batch, throws_within
+from sim.params import (
+    MAX_SPEED_M_S,
+    PAPER_SHEET,
+    PAPER_STONE,
+    Sheet,
+    Stone,
+    real,
+    require_sheet,
+    require_stone,
+)
 from sim.scoring import check_teams, counting_stones, signed_scores
 from sim.throw import Throw
 
 __all__ = ["SearchOptions", "DEFAULT_SEARCH", "Candidate", "BestShot", "best_shot"]
+
+
+MAX_SAMPLES = 100_000
+"""Largest ``samples``: the Monte Carlo error of a mean score is ~1 / sqrt(samples) points,
+0.003 at this count, far below any difference worth searching for."""
+
+MAX_GRID_SIDE = 1_000
+"""Largest number of points along one axis of the coarse grid."""
+
+MAX_REFINE = 10_000
+"""Largest ``refine_keep`` and ``refine_children``; ``refine_rounds`` is at most 100 (the step
+halves each round, so 100 rounds reach 1e-30 of the grid spacing)."""
+
+DEFAULT_MAX_THROWS = 50_000_000
+"""Default bound on the throws one search simulates (noise draws included): ~60 times the
+default noisy search (0.8 million), minutes of work on one core."""
+
+
+def _count(name: str, value: object, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InvalidParameter(name, value, f"an integer in [{low}, {high}]")
+    if not low <= value <= high:
+        raise InvalidParameter(name, value, f"an integer in [{low}, {high}]")
+    return int(value)
 
 
 @dataclass(frozen=True)
@@ -44,20 +78,30 @@ class SearchOptions:
     """Settings of the best-shot search.
 
     Attributes:
-        speed_range_m_s: (min, max) release speeds U0 searched, in [m/s]. The default spans a
-            stone that stops short of the house to a takeout through the back line on the
-            paper's sheet; it is far inside the robot's 2.7 m/s.
+        speed_range_m_s: (min, max) release speeds U0 searched, in [m/s], 0 < min < max <=
+            MAX_SPEED_M_S. The default spans a stone that stops short of the house to a takeout
+            through the back line on the paper's sheet; it is far inside the robot's 2.7 m/s.
         y0_limit_m: Largest |y0| of the release in [m]; default: the sheet's half width less
             1.5 stone radii.
-        grid: (n_y0, n_aim, n_speed) points of the coarse grid.
-        refine_rounds: Rounds of the shrinking random search.
-        refine_keep: Candidates kept between rounds.
-        refine_children: New throws tried around each kept candidate per round.
-        speed_noise_m_s: Standard deviation of U0 execution noise in [m/s] (0: none).
-        heading_noise_rad: Standard deviation of phi0 execution noise in [rad] (0: none).
-        samples: Noise draws per candidate when there is noise.
-        seed: Seed of every random draw of the search.
-        margin_weight: Weight of the margin term of the objective [1/m].
+        grid: (n_y0, n_aim, n_speed) points of the coarse grid, each in [1, MAX_GRID_SIDE].
+        refine_rounds: Rounds of the shrinking random search, in [0, 100].
+        refine_keep: Candidates kept between rounds, in [1, MAX_REFINE].
+        refine_children: New throws tried around each kept candidate per round, in
+            [1, MAX_REFINE].
+        speed_noise_m_s: Standard deviation of U0 execution noise in [m/s], in [0, 1]
+            (0: none).
+        heading_noise_rad: Standard deviation of phi0 execution noise in [rad], in [0, pi]
+            (0: none).
+        samples: Noise draws per candidate when there is noise, in [1, MAX_SAMPLES].
+        seed: Seed of every random draw of the search, an integer in [0, 2^63 - 1].
+        margin_weight: Weight of the margin term of the objective [1/m], >= 0.
+        max_throws: Bound on the throws the search simulates (noise draws included); a search
+            that needs more raises ResourceLimitExceeded before it starts.
+        memory_limit_mb: Bound on the memory of one batch of throws [MB]; the candidates are
+            simulated in batches that keep to it (see sim.batch.simulate_batch).
+
+    Raises:
+        InvalidParameter: A setting out of its range or of the wrong type.
     """
 
     speed_range_m_s: tuple[float, float] = (0.4, 1.8)
@@ -71,34 +115,62 @@ class SearchOptions:
     samples: int = 32
     seed: int = 0
     margin_weight: float = 1e-2
+    max_throws: int = DEFAULT_MAX_THROWS
+    memory_limit_mb: float = BATCH_MEMORY_LIMIT_MB
 
     def __post_init__(self) -> None:
-        low, high = (
-            positive("speed_range_m_s[0]", self.speed_range_m_s[0]),
-            positive("speed_range_m_s[1]", self.speed_range_m_s[1]),
-        )
-        if low >= high:
-            raise InvalidParameter("speed_range_m_s", self.speed_range_m_s, "min < max")
+        pair = self.speed_range_m_s
+        if isinstance(pair, str) or not isinstance(pair, Sequence) or len(pair) != 2:
+            raise InvalidParameter("speed_range_m_s", pair, "a pair (min, max) of speeds [m/s]")
+        low, high = (real(f"speed_range_m_s[{q}]", pair[q]) for q in (0, 1))
+        if not 0.0 < low < high <= MAX_SPEED_M_S:
+            raise InvalidParameter(
+                "speed_range_m_s", pair, f"0 < min < max <= {MAX_SPEED_M_S:g} m/s"
+            )
+        object.__setattr__(self, "speed_range_m_s", (low, high))
         if self.y0_limit_m is not None:
-            non_negative("y0_limit_m", self.y0_limit_m)
-        for name, value in (
-            ("grid", self.grid),
-            ("refine_keep", (self.refine_keep,)),
-            ("refine_children", (self.refine_children,)),
-            ("samples", (self.samples,)),
-        ):
-            if any(int(v) != v or v < 1 for v in value):
-                raise InvalidParameter(name, value, "positive integers")
-        if int(self.refine_rounds) != self.refine_rounds or self.refine_rounds < 0:
-            raise InvalidParameter("refine_rounds", self.refine_rounds, "an integer >= 0")
-        non_negative("speed_noise_m_s", self.speed_noise_m_s)
-        non_negative("heading_noise_rad", self.heading_noise_rad)
-        non_negative("margin_weight", self.margin_weight)
+            object.__setattr__(
+                self, "y0_limit_m", non_negative("y0_limit_m", real("y0_limit_m", self.y0_limit_m))
+            )
+        grid = self.grid
+        if isinstance(grid, str) or not isinstance(grid, Sequence) or len(grid) != 3:
+            raise InvalidParameter("grid", grid, "three counts (n_y0, n_aim, n_speed)")
+        object.__setattr__(
+            self, "grid", tuple(_count(f"grid[{q}]", grid[q], 1, MAX_GRID_SIDE) for q in range(3))
+        )
+        _count("refine_rounds", self.refine_rounds, 0, 100)
+        _count("refine_keep", self.refine_keep, 1, MAX_REFINE)
+        _count("refine_children", self.refine_children, 1, MAX_REFINE)
+        _count("samples", self.samples, 1, MAX_SAMPLES)
+        _count("seed", self.seed, 0, 2**63 - 1)
+        _count("max_throws", self.max_throws, 1, 2**63 - 1)
+        for name, top in (("speed_noise_m_s", 1.0), ("heading_noise_rad", math.pi)):
+            value = non_negative(name, real(name, getattr(self, name)))
+            if value > top:
+                raise InvalidParameter(name, value, f"in [0, {top:g}]")
+            object.__setattr__(self, name, value)
+        object.__setattr__(
+            self,
+            "margin_weight",
+            non_negative("margin_weight", real("margin_weight", self.margin_weight)),
+        )
+        limit = real("memory_limit_mb", self.memory_limit_mb)
+        if limit <= 0.0:
+            raise InvalidParameter("memory_limit_mb", self.memory_limit_mb, "> 0 [MB]")
 
     @property
     def noisy(self) -> bool:
         """True when execution noise is on."""
         return self.speed_noise_m_s > 0.0 or self.heading_noise_rad > 0.0
+
+    def throws(self) -> int:
+        """How many throws the search simulates (noise draws included)."""
+        samples = self.samples if self.noisy else 1
+        n_y, n_aim, n_u = self.grid
+        candidates = (
+            n_y * n_aim * n_u + self.refine_rounds * self.refine_keep * self.refine_children
+        )
+        return candidates * samples + self.refine_keep
 
 
 DEFAULT_SEARCH = SearchOptions()
@@ -146,6 +218,30 @@ class _Problem(NamedTuple):
     options: SearchOptions
     noise: np.ndarray  # (S, 2) speed and heading offsets; one zero row without noise
     robot: RobotLimits | None
+    per_call: int  # throws one batch may take within the memory bound
+
+
+def _layout(layout: object) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The layout's centres (M, 2) and teams (thrower first), or InvalidParameter."""
+    if isinstance(layout, str | bytes) or not isinstance(layout, Sequence | np.ndarray):
+        raise InvalidParameter("layout", _brief(layout), "a sequence of (x, y, team)")
+    rows = []
+    for q, row in enumerate(layout):
+        if (
+            isinstance(row, str | bytes)
+            or not isinstance(row, Sequence | np.ndarray)
+            or len(row) != 3
+        ):
+            raise InvalidParameter(f"layout[{q}]", _brief(row), "a triple (x [m], y [m], team)")
+        rows.append((real(f"layout[{q}] x", row[0]), real(f"layout[{q}] y", row[1]), row[2]))
+    teams = ("own",) + check_teams([s[2] for s in rows], len(rows), "layout teams")
+    xy = np.array([[x, y] for x, y, _ in rows], dtype=float).reshape(-1, 2)
+    return xy, teams
+
+
+def _brief(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _margin(final_xy, in_play, teams, sheet: Sheet, stone: Stone) -> np.ndarray:
@@ -166,14 +262,41 @@ def _throws(params: np.ndarray, problem: _Problem) -> tuple[np.ndarray, np.ndarr
     return y0, speed, heading
 
 
+def _search_bytes(k: int) -> int:
+    """Bytes per simulated throw the search itself holds besides the batch: the throws' y0,
+    speed and heading, score and margin (40), and the distance and flag arrays of scoring
+    (24 per stone)."""
+    return 40 + 24 * k
+
+
 def _evaluate(params: np.ndarray, problem: _Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nominal score, expected score and objective of each (y0, aim_y, speed) row."""
+    """Nominal score, expected score and objective of each (y0, aim_y, speed) row.
+
+    The rows are simulated in batches of as many candidates (with all their noise draws) as
+    fit the memory bound; each row's outcome does not depend on the batch it is in.
+    """
+    rows = max(1, problem.per_call // len(problem.noise))
+    parts = [_evaluate_part(params[s : s + rows], problem) for s in range(0, len(params), rows)]
+    return tuple(np.concatenate(p) for p in zip(*parts, strict=True))  # type: ignore[return-value]
+
+
+def _evaluate_part(
+    params: np.ndarray, problem: _Problem
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     y0, speed, heading = _throws(params, problem)
     noise = problem.noise
     s = len(noise)
-    u = np.clip(speed[:, None] + noise[None, :, 0], 0.0, None).ravel()
+    u = np.clip(speed[:, None] + noise[None, :, 0], 0.0, MAX_SPEED_M_S).ravel()
     h = (heading[:, None] + noise[None, :, 1]).ravel()
-    out = simulate_batch(np.repeat(y0, s), u, h, problem.layout, problem.sheet, problem.stone)
+    out = simulate_batch(
+        np.repeat(y0, s),
+        u,
+        h,
+        problem.layout,
+        problem.sheet,
+        problem.stone,
+        memory_limit_mb=problem.options.memory_limit_mb,
+    )
     scores = signed_scores(out.final_xy, out.in_play, problem.teams, problem.sheet, problem.stone)
     margin = _margin(out.final_xy, out.in_play, problem.teams, problem.sheet, problem.stone)
     scores, margin = scores.reshape(-1, s), margin.reshape(-1, s)
@@ -188,7 +311,15 @@ def _evaluate(params: np.ndarray, problem: _Problem) -> tuple[np.ndarray, np.nda
 
 def _nominal_scores(params: np.ndarray, problem: _Problem) -> np.ndarray:
     y0, speed, heading = _throws(params, problem)
-    out = simulate_batch(y0, speed, heading, problem.layout, problem.sheet, problem.stone)
+    out = simulate_batch(
+        y0,
+        speed,
+        heading,
+        problem.layout,
+        problem.sheet,
+        problem.stone,
+        memory_limit_mb=problem.options.memory_limit_mb,
+    )
     return signed_scores(out.final_xy, out.in_play, problem.teams, problem.sheet, problem.stone)
 
 
@@ -215,33 +346,67 @@ def best_shot(
             (:func:`planning.feasibility.feasible_mask`: wheel speed, traction over the push, start
             and release on the sheet) are considered; ``"paper"`` (default) for the paper's robot,
             None to search every throw regardless of the robot.
-        sheet, stone: Sheet and stone parameters.
+        sheet: Sheet parameters.
+        stone: Stone parameters.
 
     Returns:
         BestShot with the best throw, its nominal score (the end's score if it stopped after
         this throw), its expected score under the noise, and the alternatives considered.
 
     Raises:
-        InvalidParameter: a malformed layout or team label (stone positions are checked by the
-            simulator: off the sheet or overlapping stones raise its errors).
+        InvalidParameter: a malformed layout or team label, or a bad argument (stone positions
+            are checked by the simulator: off the sheet or overlapping stones raise its errors).
+        ResourceLimitExceeded: the search would simulate more than ``options.max_throws``
+            throws, or one candidate's noise draws do not fit ``options.memory_limit_mb``
+            (raised before anything is simulated).
         InfeasibleThrow: no throw of the search range passes the robot's conditions.
     """
-    rows = [tuple(s) for s in layout]
-    if any(len(s) != 3 for s in rows):
-        raise InvalidParameter("layout", rows, "a sequence of (x, y, team)")
-    teams = ("own",) + check_teams([s[2] for s in rows], len(rows), "layout teams")
-    xy = np.array([[float(s[0]), float(s[1])] for s in rows]).reshape(-1, 2)
+    if not isinstance(options, SearchOptions):
+        raise InvalidParameter("options", type(options).__name__, "a SearchOptions")
+    require_sheet(sheet)
+    require_stone(stone)
+    if isinstance(robot, str):
+        if robot != "paper":
+            raise InvalidParameter("robot", robot, "'paper', a RobotLimits or None")
+        robot = _paper_robot()
+    elif robot is not None and not isinstance(robot, RobotLimits):
+        raise InvalidParameter("robot", type(robot).__name__, "'paper', a RobotLimits or None")
+    xy, teams = _layout(layout)
+    total = options.throws()
+    if total > options.max_throws:
+        raise ResourceLimitExceeded(
+            "search size",
+            total,
+            options.max_throws,
+            "throws",
+            "lower SearchOptions.samples, grid or refine_* (--samples on the command line), "
+            "or raise SearchOptions.max_throws",
+        )
+    samples = options.samples if options.noisy else 1
+    k = len(xy) + 1
+    per_call = throws_within(options.memory_limit_mb, k, _search_bytes(k))
+    if per_call < samples:
+        raise ResourceLimitExceeded(
+            "search memory",
+            batch_memory_mb(samples, k, options.memory_limit_mb) + samples * _search_bytes(k) / 1e6,
+            options.memory_limit_mb,
+            "MB",
+            f"the {samples} noise draws of one candidate must fit one batch; lower "
+            "SearchOptions.samples or raise SearchOptions.memory_limit_mb",
+        )
+    if options.y0_limit_m is not None and options.y0_limit_m >= sheet.half_width_m - stone.radius_m:
+        raise InvalidParameter(
+            "y0_limit_m",
+            options.y0_limit_m,
+            f"< {sheet.half_width_m - stone.radius_m:g} m (the release must be in play)",
+        )
     rng = np.random.default_rng(options.seed)
     if options.noisy:
         noise = rng.standard_normal((options.samples, 2))
         noise *= [options.speed_noise_m_s, options.heading_noise_rad]
     else:
         noise = np.zeros((1, 2))
-    if isinstance(robot, str):
-        if robot != "paper":
-            raise InvalidParameter("robot", robot, "'paper', a RobotLimits or None")
-        robot = _paper_robot()
-    problem = _Problem(xy, teams, sheet, stone, options, noise, robot)
+    problem = _Problem(xy, teams, sheet, stone, options, noise, robot, per_call)
 
     y_lim = options.y0_limit_m
     if y_lim is None:

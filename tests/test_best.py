@@ -103,3 +103,27 @@ def test_robot_limits_bound_the_search():
     assert all(c.throw.speed <= 0.5 for c in (best, *best.alternatives))
     assert best.score == 0
     assert best_shot([], robot=None).score == 1
+
+
+def test_search_in_memory_bounded_batches_finds_the_same_throws():
+    """With a memory bound that fits only a few candidates per batch, the noisy search
+    simulates the same throws in many batches and returns exactly the same result."""
+    layout = [(9.4, 0.0, "opp"), (9.2, 0.3, "own")]
+    base = dict(grid=(3, 7, 7), refine_rounds=2, speed_noise_m_s=0.02, samples=8)
+    whole = best_shot(layout, options=SearchOptions(**base))
+    parts = best_shot(layout, options=SearchOptions(**base, memory_limit_mb=0.2))
+    assert parts == whole
+    assert whole.evaluated == SearchOptions(**base).throws() - SearchOptions(**base).refine_keep
+
+
+def test_search_options_bound_the_work():
+    """Counts outside their bounds are refused by name; a search larger than max_throws is
+    refused before it starts, with the size and the limit."""
+    from robots.errors import ResourceLimitExceeded
+
+    with pytest.raises(InvalidParameter, match="samples"):
+        SearchOptions(samples=1_000_000, speed_noise_m_s=0.01)
+    big = SearchOptions(samples=1_000, speed_noise_m_s=0.01, max_throws=1_000_000)
+    with pytest.raises(ResourceLimitExceeded, match="search size") as info:
+        best_shot([], options=big)
+    assert info.value.value == big.throws() > info.value.limit == 1_000_000
