@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robots.errors import InvalidParameter
+from robots.params import BASE_OUTLINE_M
 from robots.trajectory import Trajectory
 from sim.model import glide_end
 from sim.params import Stone
@@ -32,9 +33,8 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_plan", "DEFAULT_FOOTPRINT_M"]
 
-DEFAULT_FOOTPRINT_M = (0.625, 0.58)
-"""Base outline (length, width) in [m]: wheelbase + wheel diameter, track + wheel width of the
-SCOUT-mini-class base (robots/assets/scout_mini/README.md)."""
+DEFAULT_FOOTPRINT_M = BASE_OUTLINE_M[:2]
+"""Base outline (length, width) in [m] (:data:`robots.params.BASE_OUTLINE_M`)."""
 
 _SEGMENT_COLOURS = {
     "approach": "#e8e0f4",

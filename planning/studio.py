@@ -33,8 +33,10 @@ import numpy as np
 
 from planning._origin_guard import OriginGuard
 from planning.best import DEFAULT_SEARCH, SearchOptions, best_shot
+from planning.layouts import DEFAULT_LAYOUT
 from planning.states import start_line_state, throw_line_state
 from robots.errors import CurlbotError, InvalidParameter
+from robots.params import BASE_OUTLINE_M, PAPER_ROBOT
 from sim.drake.meshcat_draw import draw_box, draw_path, draw_sheet, draw_stone, start_meshcat
 from sim.multistone import simulate_throw
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
@@ -57,15 +59,6 @@ HEADING_RANGE_RAD = (-0.25, 0.25)
 
 BEST_BUTTON = "Best shot"
 VALIDATE_BUTTON = "Validate in Drake"
-
-DEFAULT_LAYOUT = ((9.15, 0.35, "opp"), (9.75, -0.25, "opp"), (8.6, 0.45, "own"))
-"""The studio's default stones (x [m], y [m], team)."""
-
-HANDLE_OFFSET_M = 0.4
-"""l_b-h of Table I [m]: base centre to stone centre, for drawing the robot's push."""
-
-BASE_FOOTPRINT_M = (0.612, 0.580, 0.245)
-"""Outer size (length, width, height) of a SCOUT-mini-class base [m], for drawing."""
 
 
 OPEN_CONTROLS = b"<script>viewer.gui.open();</script>"
@@ -394,16 +387,18 @@ class Studio:
         self._pending.clear()
         message = self._message
         try:
-            s = start_line_state(throw, HANDLE_OFFSET_M, self.sheet, self.stone.radius_m)
-            r = throw_line_state(throw, HANDLE_OFFSET_M)
+            s = start_line_state(
+                throw, PAPER_ROBOT.handle_distance_m, self.sheet, self.stone.radius_m
+            )
+            r = throw_line_state(throw, PAPER_ROBOT.handle_distance_m)
             base_start, base_release = (s.x, s.y, s.heading), (r.x, r.y, r.heading)
-            length, width, height = BASE_FOOTPRINT_M
+            length, width, height = BASE_OUTLINE_M
             for name, (x, y, yaw) in (("start", base_start), ("release", base_release)):
                 draw_box(
                     self.meshcat,
                     f"/robot/base_{name}",
                     (x, y, height / 2),
-                    BASE_FOOTPRINT_M,
+                    BASE_OUTLINE_M,
                     (0.25, 0.25, 0.3, 0.35 if name == "start" else 0.8),
                     yaw,
                 )

@@ -15,7 +15,11 @@ import numpy as np
 from robots._validate import finite, non_negative, positive
 from robots.errors import InvalidParameter
 
-__all__ = ["RobotSpec", "StonePayload", "PAPER_ROBOT", "WHEEL_NAMES"]
+__all__ = ["RobotSpec", "StonePayload", "PAPER_ROBOT", "WHEEL_NAMES", "BASE_OUTLINE_M"]
+
+BASE_OUTLINE_M = (0.625, 0.58, 0.245)
+"""Outer envelope (length, width, height) [m] of the modelled base: wheelbase + wheel diameter
+(0.45 + 0.175), track + wheel width (0.43 + 0.15), deck height (robots/assets/scout_mini)."""
 
 WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
 """The four wheels, in the order every per-wheel array of curlbot uses."""

@@ -27,7 +27,6 @@ __all__ = [
     "Contact",
     "SingleCollision",
     "glide_end",
-    "distance_to_path_line",
     "first_contact",
     "collides",
     "collide",
@@ -103,17 +102,6 @@ def glide_end(x0, y0, speed, heading, stone: Stone = PAPER_STONE) -> GlideEnd:
     return GlideEnd(
         np.asarray(x0 + length * ux, dtype=float), np.asarray(y0 + length * uy, dtype=float)
     )
-
-
-def distance_to_path_line(x0, y0, heading, x2, y2) -> np.ndarray:
-    """Distance d_2_01 in [m] from (x_2, y_2) to the infinite line of the path (eq 1-2).
-
-    Eq 2 divides |x_2 tan phi0 - y_2 - x_0 tan phi0 + y_0| by sqrt(1 + tan^2 phi0); multiplying
-    numerator and denominator by |cos phi0| gives the cross product |(p_2 - p_0) x u|, defined
-    for every heading.
-    """
-    ux, uy = _unit(np.asarray(heading, dtype=float))
-    return np.abs((x2 - x0) * uy - (y2 - y0) * ux)
 
 
 def first_contact(x0, y0, speed, heading, x2, y2, stone: Stone = PAPER_STONE) -> Contact:

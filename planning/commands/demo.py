@@ -25,18 +25,12 @@ from planning.commands._args import CliStone, add_force
 from planning.commands._json import json_safe
 from planning.commands._progress import progress
 from planning.commands.plan import PlanResult
+from planning.layouts import DEFAULT_LAYOUT
 from planning.outputs import Outputs
 from sim.multistone import SimulationResult
 
 NAME = "demo"
 HELP = "search, plan and validate the best shot on an embedded layout; write a report"
-
-DEFAULT_LAYOUT = (
-    (9.15, 0.35, "opp"),
-    (9.75, -0.25, "opp"),
-    (8.6, 0.45, "own"),
-)
-"""Stones (x [m], y [m], team) in and around the house of the paper's sheet."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
