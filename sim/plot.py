@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sim.markings import ICE_COLOUR, sheet_markings
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = ["draw_sheet", "draw_stones", "plot_shot"]
@@ -19,29 +20,25 @@ TEAM_COLOURS = {"own": "#d62728", "opp": "#e6b800", None: "#7f7f7f"}
 
 
 def draw_sheet(ax, sheet: Sheet = PAPER_SHEET) -> None:
-    """Draw the ice, side lines, centre line, start/throw/tee/back lines and the house rings.
-
-    The house is drawn as four rings at 1, 2/3 and 1/3 of the house radius and a button, like
-    the 12-, 8- and 4-foot rings of a full-size sheet (radii 6:4:2 ft).
-    """
+    """Draw the ice, side lines, centre line, start/throw/tee/back lines and the house rings
+    (:func:`sim.markings.sheet_markings`)."""
     from matplotlib.patches import Circle, Rectangle
 
+    marks = sheet_markings(sheet)
     hw = sheet.half_width_m
-    ax.add_patch(Rectangle((0.0, -hw), sheet.length_m, sheet.width_m, fc="#eef6fb", ec="k", lw=1.2))
-    cx, cy = sheet.house_center
-    for frac, colour in ((1.0, "#1f5fbf"), (2 / 3, "white"), (1 / 3, "#c0392b"), (0.1, "white")):
-        ax.add_patch(Circle((cx, cy), frac * sheet.house_radius_m, fc=colour, ec="#555", lw=0.6))
-    lines = {
-        "start": sheet.start_line_m,
-        "throw": sheet.throw_line_m,
-        "tee": sheet.house_center_m,
-        "back": sheet.back_line_m,
-    }
-    for name, x in lines.items():
-        ax.plot([x, x], [-hw, hw], color="#333" if name != "tee" else "#777", lw=0.8)
-        ax.annotate(
-            name, (x, hw), xytext=(0, 3), textcoords="offset points", ha="center", fontsize=7
+    ax.add_patch(
+        Rectangle((0.0, -hw), sheet.length_m, sheet.width_m, fc=ICE_COLOUR, ec="k", lw=1.2)
+    )
+    for ring in marks.rings:
+        ax.add_patch(
+            Circle(marks.house_center_xy_m, ring.radius_m, fc=ring.colour, ec="#555", lw=0.6)
         )
+    for line in marks.cross_lines[1:]:  # the bottom line is the ice's edge
+        ax.plot([line.x_m] * 2, [-hw, hw], color="#333" if line.name != "tee" else "#777", lw=0.8)
+        ax.annotate(
+            line.name, (line.x_m, hw), xytext=(0, 3), textcoords="offset points", ha="center",
+            fontsize=7,
+        )  # fmt: skip
     ax.plot([0.0, sheet.length_m], [0.0, 0.0], color="#777", lw=0.5, ls="--")
     ax.set_xlim(-0.2, sheet.length_m + 0.2)
     ax.set_ylim(-hw - 0.25, hw + 0.3)

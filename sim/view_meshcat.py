@@ -18,6 +18,7 @@ import numpy as np
 
 from robots._validate import finite
 from robots.errors import InvalidParameter
+from sim.markings import ICE_COLOUR, LINE_COLOUR, sheet_markings
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = [
@@ -32,10 +33,8 @@ ICE_APRON_M = 0.6
 """Ice drawn behind the bottom line (x < 0) in [m]: the paper's start pose (eq 31) puts the base
 centre at x = 0.2 m, so its rear wheels reach x = -0.11 m, behind the bottom line."""
 
-_ICE = 0xEEF4FA
-_LINE = 0x1B2A4A
-_RING_COLORS = (0x2457C5, 0xFFFFFF, 0xC8202A, 0xFFFFFF)
-_RING_FRACTIONS = (1.0, 2.0 / 3.0, 1.0 / 3.0, 1.0 / 12.0)
+_ICE = int(ICE_COLOUR[1:], 16)
+_LINE = int(LINE_COLOUR[1:], 16)
 _STONE_HEIGHT_M = 0.08
 _LINE_WIDTH_M = 0.012
 
@@ -70,30 +69,28 @@ def _disc(node: Any, radius: float, height: float, color: int, center: Sequence[
 def _draw_sheet(vis: Any, sheet: Sheet) -> None:
     import meshcat.geometry as mg
 
+    marks = sheet_markings(sheet)
     ice = vis["sheet/ice"]
     length = sheet.length_m + ICE_APRON_M
     ice.set_object(mg.Box([length, sheet.width_m, 0.02]), mg.MeshLambertMaterial(color=_ICE))
     ice.set_transform(_translation(0.5 * (sheet.length_m - ICE_APRON_M), 0.0, -0.01))
-    cross = [sheet.start_line_m, sheet.throw_line_m, sheet.house_center_m, sheet.back_line_m]
-    for k, x in enumerate([0.0, *cross]):
+    for k, line in enumerate(marks.cross_lines):
         node = vis[f"sheet/lines/cross_{k}"]
         node.set_object(
             mg.Box([_LINE_WIDTH_M, sheet.width_m, 0.002]), mg.MeshLambertMaterial(color=_LINE)
         )
-        node.set_transform(_translation(x, 0.0, 0.0012))
-    for k, y in enumerate([0.0, -sheet.half_width_m, sheet.half_width_m]):
+        node.set_transform(_translation(line.x_m, 0.0, 0.0012))
+    for k, y in enumerate(marks.long_lines_y_m):
         node = vis[f"sheet/lines/long_{k}"]
         node.set_object(
             mg.Box([sheet.length_m, _LINE_WIDTH_M, 0.002]), mg.MeshLambertMaterial(color=_LINE)
         )
         node.set_transform(_translation(0.5 * sheet.length_m, y, 0.0012))
-    for k, (fraction, color) in enumerate(zip(_RING_FRACTIONS, _RING_COLORS, strict=True)):
+    cx, cy = marks.house_center_xy_m
+    for k, ring in enumerate(marks.rings):
+        colour = int(ring.colour[1:], 16)
         _disc(
-            vis[f"sheet/house/ring_{k}"],
-            fraction * sheet.house_radius_m,
-            0.001,
-            color,
-            (sheet.house_center_m, 0.0, 0.0002 * (k + 1)),
+            vis[f"sheet/house/ring_{k}"], ring.radius_m, 0.001, colour, (cx, cy, 0.0002 * (k + 1))
         )
 
 
