@@ -9,14 +9,16 @@ the installed ``example-robot-data``), with three changes made to the text in me
   keyed by the hash of each source file; the y-up rotation assimp applies to ``Z_UP`` files is
   undone. Without ``assimp`` the arm has no visual meshes.
 * The arm's inline materials, all named ``carbon_fiber`` with different colours, get unique names
-  (Drake rejects a material name defined twice). The arm keeps no collision geometry and no
-  ``<transmission>``: it never touches anything in a throw (the grip is a constraint, see
-  :mod:`sim.drake.scene`), and its actuators are added by the scene.
+  (Drake rejects a material name defined twice). The arm's ``<collision>`` meshes (the same
+  ``.dae`` files as its visuals) are taken out of the text and returned as converted ``.obj``
+  paths per link, which :mod:`sim.drake.robot` registers as convex collision shapes with the
+  robot-stone contact material; its ``<transmission>`` elements are dropped (the scene adds the
+  actuators). The joints' velocity limits are returned with their effort limits.
 * The base's wheel joints are placed at ``RobotSpec.wheel_contact_points_in_base`` (as the
-  Pinocchio model does) and the wheels' collision cylinders are removed: the scene gives each
-  wheel a sphere of the wheel radius, whose single contact point lies under the wheel centre
-  (a cylinder lying on a plane has a line of deepest points, which point contact resolves to one
-  jumping end).
+  Pinocchio model does) and every collision element of the base is removed and returned: the
+  scene gives each wheel a sphere of the wheel radius, whose single contact point lies under the
+  wheel centre (a cylinder lying on a plane has a line of deepest points, which point contact
+  resolves to one jumping end), and registers the chassis box with the robot-stone material.
 """
 
 from __future__ import annotations
@@ -46,12 +48,17 @@ class RobotDescriptions(NamedTuple):
     """URDF texts ready for ``Parser.AddModelsFromString(text, "urdf")``.
 
     Attributes:
-        base_urdf: The base, wheel joints at the spec's positions, wheels without collision.
+        base_urdf: The base, wheel joints at the spec's positions, no collision geometry.
         arm_urdf: The arm, meshes as cached ``.obj`` files (``file://`` URIs), unique materials,
             no collision geometry, no transmissions.
         wheel_radius_m: Radius of the base's wheels in [m] (from the wheel collision cylinders).
         arm_meshes: True if the arm's visuals carry meshes (``assimp`` was found).
         arm_effort_limits_n_m: Effort limit [N m] of each moving arm joint, from its ``<limit>``.
+        arm_velocity_limits_rad_s: Velocity limit [rad/s] of each moving arm joint.
+        arm_collision_meshes: Per arm link, the ``.obj`` paths of its collision meshes (in the
+            link frame; empty without ``assimp``).
+        chassis_boxes: The base's chassis collision boxes: (link, (x, y, z) size [m],
+            (x, y, z) origin [m]) each.
     """
 
     base_urdf: str
@@ -59,6 +66,9 @@ class RobotDescriptions(NamedTuple):
     wheel_radius_m: float
     arm_meshes: bool
     arm_effort_limits_n_m: dict[str, float]
+    arm_velocity_limits_rad_s: dict[str, float]
+    arm_collision_meshes: dict[str, tuple[str, ...]]
+    chassis_boxes: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...]
 
 
 def cache_dir() -> Path:
@@ -126,7 +136,33 @@ def _resolve_package(uri: str) -> Path:
     return kinova_package_dir() / uri[len(_PACKAGE_PREFIX) :]
 
 
-def _arm_text(meshes: bool) -> tuple[str, bool, dict[str, float]]:
+class _ArmText(NamedTuple):
+    text: str
+    meshes: bool
+    efforts: dict[str, float]
+    velocities: dict[str, float]
+    collisions: dict[str, tuple[str, ...]]
+
+
+def _collision_meshes(link: ET.Element, assimp: str | None) -> tuple[str, ...]:
+    """Remove ``link``'s collision elements; their meshes as converted ``.obj`` paths."""
+    paths = []
+    for collision in link.findall("collision"):
+        link.remove(collision)
+        mesh = collision.find("geometry/mesh")
+        if mesh is None or assimp is None:
+            continue
+        origin = collision.find("origin")
+        if origin is not None and any(
+            float(v) != 0.0 for key in ("xyz", "rpy") for v in origin.get(key, "0 0 0").split()
+        ):
+            raise ModelLoadError(f"collision mesh of {link.get('name')} has an offset origin")
+        dae = _resolve_package(mesh.get("filename", ""))
+        paths.append(str(_obj_for(dae, assimp)))
+    return tuple(paths)
+
+
+def _arm_text(meshes: bool) -> _ArmText:
     path = kinova_urdf_path()
     try:
         root = ET.parse(path).getroot()
@@ -134,10 +170,12 @@ def _arm_text(meshes: bool) -> tuple[str, bool, dict[str, float]]:
         raise ModelLoadError(f"cannot parse the arm description {path}: {e}") from e
     for transmission in root.findall("transmission"):
         root.remove(transmission)
-    assimp = _assimp() if meshes else None
+    assimp = _assimp()
+    collisions: dict[str, tuple[str, ...]] = {}
     for link in root.findall("link"):
-        for collision in link.findall("collision"):
-            link.remove(collision)
+        found = _collision_meshes(link, assimp)
+        if found:
+            collisions[str(link.get("name"))] = found
         for k, visual in enumerate(link.findall("visual")):
             material = visual.find("material")
             if material is not None and material.find("color") is not None:
@@ -145,24 +183,51 @@ def _arm_text(meshes: bool) -> tuple[str, bool, dict[str, float]]:
             mesh = visual.find("geometry/mesh")
             if mesh is None:
                 continue
-            if assimp is None:
+            if assimp is None or not meshes:
                 link.remove(visual)
                 continue
             dae = _resolve_package(mesh.get("filename", ""))
             mesh.set("filename", _obj_for(dae, assimp).as_uri())
     efforts: dict[str, float] = {}
+    velocities: dict[str, float] = {}
     for joint in root.findall("joint"):
         limit = joint.find("limit")
         if joint.get("type") not in ("revolute", "continuous") or limit is None:
             continue
-        name, effort = joint.get("name"), limit.get("effort")
-        if name is None or effort is None:
-            raise ModelLoadError(f"{path}: a joint's name or effort limit is missing ({name!r})")
-        efforts[name] = float(effort)
-    return ET.tostring(root, encoding="unicode"), assimp is not None, efforts
+        name, effort, speed = joint.get("name"), limit.get("effort"), limit.get("velocity")
+        if name is None or effort is None or speed is None:
+            raise ModelLoadError(
+                f"{path}: a joint's name, effort or velocity limit is missing ({name!r})"
+            )
+        efforts[name], velocities[name] = float(effort), float(speed)
+    text = ET.tostring(root, encoding="unicode")
+    return _ArmText(text, assimp is not None and meshes, efforts, velocities, collisions)
 
 
-def _base_text(spec: RobotSpec) -> tuple[str, float]:
+def _chassis_boxes(path, root: ET.Element, wheels: set[str]):
+    """Remove the collision boxes of the base's links other than ``wheels``; return them."""
+    boxes = []
+    for link in root.findall("link"):
+        name = str(link.get("name"))
+        if name in wheels:
+            continue
+        for collision in link.findall("collision"):
+            box = collision.find("geometry/box")
+            if box is None:
+                raise ModelLoadError(f"{path}: {name}'s collision is not a box")
+            origin = collision.find("origin")
+            xyz = "0 0 0" if origin is None else origin.get("xyz", "0 0 0")
+            if origin is not None and any(float(v) for v in origin.get("rpy", "0 0 0").split()):
+                raise ModelLoadError(f"{path}: {name}'s collision box is rotated")
+            size = tuple(float(v) for v in box.get("size", "").split())
+            if len(size) != 3:
+                raise ModelLoadError(f"{path}: {name}'s collision box has no size")
+            boxes.append((name, size, tuple(float(v) for v in xyz.split())))
+            link.remove(collision)
+    return tuple(boxes)
+
+
+def _base_text(spec: RobotSpec) -> tuple[str, float, tuple]:
     path = scout_mini_urdf_path()
     try:
         root = ET.parse(path).getroot()
@@ -194,7 +259,8 @@ def _base_text(spec: RobotSpec) -> tuple[str, float]:
         origin.set("xyz", f"{float(contact[0])!r} {float(contact[1])!r} {z!r}")
     if max(radii) - min(radii) > 1e-12:
         raise ModelLoadError(f"{path}: the four wheels differ in radius: {radii}")
-    return ET.tostring(root, encoding="unicode"), radii[0]
+    boxes = _chassis_boxes(path, root, {f"wheel_{name}" for name in WHEEL_NAMES})
+    return ET.tostring(root, encoding="unicode"), radii[0], boxes
 
 
 def robot_descriptions(spec: RobotSpec = PAPER_ROBOT, *, meshes: bool = True) -> RobotDescriptions:
@@ -202,12 +268,21 @@ def robot_descriptions(spec: RobotSpec = PAPER_ROBOT, *, meshes: bool = True) ->
 
     Args:
         spec: Platform parameters (wheel positions).
-        meshes: Convert and reference the arm's visual meshes; False drops them (faster, for
-            runs without a viewer).
+        meshes: Reference the arm's visual meshes; False drops them (faster, for runs without
+            a viewer). The collision meshes are converted either way.
 
     Raises:
         ModelLoadError: A description is missing or malformed, or a mesh conversion failed.
     """
-    base, radius = _base_text(spec)
-    arm, has_meshes, efforts = _arm_text(meshes)
-    return RobotDescriptions(base, arm, radius, has_meshes, efforts)
+    base, radius, boxes = _base_text(spec)
+    arm = _arm_text(meshes)
+    return RobotDescriptions(
+        base,
+        arm.text,
+        radius,
+        arm.meshes,
+        arm.efforts,
+        arm.velocities,
+        arm.collisions,
+        boxes,
+    )

@@ -1,11 +1,29 @@
 """Drake executes a robot trajectory: the push on the ice, the release, the braking.
 
-The robot scene (discrete, :mod:`sim.drake.scene`) holds the robot, the thrown stone (index 0)
-and the resting stones. Every plant step ``dt`` (at most ``ContactParams.time_step_s``, chosen
-so that the release falls on a step) the executor reads the state and sets the actuation, a
-zero-order hold:
+Two scenes run side by side, one plant step ``dt`` at a time (``dt`` at most
+``ContactParams.time_step_s``, chosen so that the release falls on a step):
 
-* Base: :class:`sim.drake.control.BaseController` (traction-aware wheel torques).
+* the robot scene (discrete, :mod:`sim.drake.robot`): the robot, the held stone and the resting
+  stones, every robot body with its collision shape;
+* the stones' scene (continuous, :class:`sim.drake.glide.StoneScene`), which owns every stone
+  that is not in the hand: their ice friction and every stone-stone impact, before the hand-off
+  as after it, are resolved there, with the stone-stone contact of the glide.
+
+Each step the stones' states are copied from the stones' scene into the robot scene, the robot
+scene steps, and the impulse that each robot body gave each stone in that step (the contact
+forces times ``dt``) is applied to that stone in the stones' scene, which then advances to the
+same time. Until the release the held stone is the robot scene's and is copied the other way.
+So a stone the robot touches is pushed in both, and the contact is recorded (body, stone,
+impulse, peak force). The hand-off ends the robot scene (by default once the base has stopped;
+``handoff_s`` sets it) and the stones' scene runs on alone; the stones it holds at the hand-off
+are not moved by it, so the hand-off does not change an outcome unless the robot would have
+touched a stone later.
+
+Every step the executor reads the robot scene's state and sets the actuation, a zero-order hold:
+
+* Base: :class:`sim.drake.control.BaseController` (traction-aware wheel torques), each motor
+  limited to the wheel-speed limit ``RobotSpec.max_wheel_speed_m_s`` (no torque that would
+  drive its wheel faster), as the planner's wheel-speed constraint assumes.
 * Arm: Drake's implicit joint PD (``PdControllerGains``, SAP) on the trajectory's joint angles
   and rates, plus gravity compensation as feed-forward, clamped to the URDF's effort limits.
 * Grip: a bushing (``LinearBushingRollPitchYaw``) between the hand's handle frame
@@ -17,8 +35,11 @@ zero-order hold:
   constants are set to zero in the context: from the next step the stone is free.
 
 Measured: the stone's state at the release (the last held state; the grip applies no force
-after it, so the velocity is continuous), the base and arm tracking errors, and the wheels'
-horizontal contact forces (peak total against F_m_h, peak per wheel against mu N).
+after it, so the velocity is continuous), the base and arm tracking errors, the wheels'
+horizontal contact forces (peak total against F_m_h, peak per wheel against mu N), the time any
+wheel slides on the ice in each phase (push, braking, stopped), the time a wheel motor is held
+at its speed limit and the peak wheel speed, the arm's joint rates against their limits, every
+robot-stone contact and the robot's smallest clearance to a stone after the release.
 """
 
 from __future__ import annotations
@@ -35,15 +56,19 @@ from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import Trajectory
 from sim.drake._eigen import vec
 from sim.drake.control import DEFAULT_CONTROL, BaseController, ControlParams, base_reference
+from sim.drake.glide import StoneScene
 from sim.drake.robot import GRIP_HAND_FRAME, RobotScene, build_robot_scene
-from sim.drake.scene import DEFAULT_CONTACT, ContactParams
+from sim.drake.scene import DEFAULT_CONTACT, ContactParams, release_stone_geometry
 from sim.params import GRAVITY, PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = [
     "ReleaseMeasurement",
     "TrackingErrors",
+    "RobotStoneContact",
+    "LimitUse",
     "ExecutionResult",
     "execute",
+    "PHASES",
     "MAX_DURATION_S",
     "MAX_STEPS",
 ]
@@ -56,6 +81,8 @@ MAX_STEPS = 200_000
 and the ``max_brake_s`` reserve). Computing the references peaks at ~650 bytes per step (170
 kept), so this bounds them to ~130 MB; it allows a 6 s plan at a 55 us step, or the longest plan
 at 0.6 ms."""
+PHASES = ("push", "braking", "stopped")
+"""The phases of a throw: to the release, the base's reference still moving, at rest."""
 
 _GRASP_XY_TOL_M = 0.01
 """Largest horizontal distance [m] between the hand's handle frame and ``stone_xy[0]`` at t[0]."""
@@ -63,6 +90,15 @@ _GRASP_Z_TOL_M = 0.02
 """Largest error [m] of the handle frame's height against ``RobotSpec.handle_height_m`` at t[0]."""
 _REST_SPEED_M_S = 0.01
 """The base counts as stopped below this speed [m/s] (and this yaw rate [rad/s])."""
+_SLIP_FACTOR = 10.0
+"""A wheel slides when its contact point slips faster than this many stiction tolerances: below
+the tolerance friction is a steep viscous law (a rolling wheel creeps at a fraction of it), at
+ten times it the friction is within a few per cent of mu N."""
+_SYNC_RANGE_M = 2.0
+"""Before the release, stones within this distance [m] of the base centre are kept in step with
+the robot scene (the robot reaches ~1 m from its centre)."""
+_CLEARANCE_RANGE_M = 0.1
+"""Robot-stone distances are tracked up to this range [m] (farther counts as clear)."""
 
 
 class ReleaseMeasurement(NamedTuple):
@@ -107,6 +143,52 @@ class TrackingErrors(NamedTuple):
     base_position_after_m: float
 
 
+class RobotStoneContact(NamedTuple):
+    """A robot body's contact with one stone over the run.
+
+    Attributes:
+        body: The robot body's name (e.g. ``scout_base_link``, ``wheel_front_left``,
+            ``j2s6s200_link_6``).
+        stone: The stone's index (0: the thrown stone, then the layout's).
+        phase: The phase of the first touch (one of :data:`PHASES`).
+        first_time_s: Time of the first touch [s].
+        after_release: True if the contact went on or began after the release.
+        impulse_n_s: The total impulse the body gave the stone [N s] (sum of |f| dt).
+        peak_force_n: The largest force [N].
+    """
+
+    body: str
+    stone: int
+    phase: str
+    first_time_s: float
+    after_release: bool
+    impulse_n_s: float
+    peak_force_n: float
+
+
+class LimitUse(NamedTuple):
+    """How the run used the robot's limits (the planner's limits, see :mod:`planning.optimize`).
+
+    Attributes:
+        wheel_slip_s: Per phase (:data:`PHASES`), the time [s] at least one wheel slid on the
+            ice (its friction at mu N).
+        wheel_speed_limit_s: Time [s] at least one wheel motor was held at the wheel-speed limit.
+        peak_wheel_speed_m_s: Largest rolling speed |omega r| of a wheel [m/s].
+        wheel_speed_limit_m_s: The limit ``RobotSpec.max_wheel_speed_m_s`` [m/s].
+        peak_joint_rate_ratio: Largest |q'| / limit of an arm joint.
+        peak_joint: The arm joint (1-6) where it was reached.
+        joint_rate_limit_s: Time [s] at least one arm joint was beyond its rate limit.
+    """
+
+    wheel_slip_s: dict
+    wheel_speed_limit_s: float
+    peak_wheel_speed_m_s: float
+    wheel_speed_limit_m_s: float
+    peak_joint_rate_ratio: float
+    peak_joint: int
+    joint_rate_limit_s: float
+
+
 @dataclass(frozen=True, eq=False)
 class ExecutionResult:
     """What the robot scene produced.
@@ -117,6 +199,10 @@ class ExecutionResult:
         peak_traction_n: Largest total horizontal wheel-ice force [N].
         peak_traction_ratio: ``peak_traction_n / F_m_h``.
         peak_wheel_friction_ratio: Largest |f_t| / (mu f_n) of one wheel (1: sliding).
+        limits: How the run used the wheel-slip, wheel-speed and joint-rate limits.
+        contacts: Every robot body's contact with a stone (empty: none touched).
+        min_clearance_m: Smallest distance of a robot body to a stone after the release [m]
+            (<= 0: touching; inf: none within 0.1 m).
         handoff_time_s: Time [s] at the end of the robot scene (the base stopped).
         stone_poses: (K, 7) each stone's [qw, qx, qy, qz, x, y, z] at ``handoff_time_s``.
         stone_velocities: (K, 6) each stone's [wx, wy, wz, vx, vy, vz] in the world.
@@ -125,6 +211,8 @@ class ExecutionResult:
         wall_time_s: Wall-clock time of the robot scene, building included [s].
         robot_mass_kg: Mass the wheels carry [kg].
         wheel_friction: Wheel-ice friction coefficient.
+        stones: The stones' scene, at ``handoff_time_s`` (run it to rest with
+            :meth:`StoneScene.run_to_rest`).
         log_t: (S,) logged times [s].
         log_q: (S, nq) the robot scene's positions at them (for replays).
     """
@@ -134,6 +222,9 @@ class ExecutionResult:
     peak_traction_n: float
     peak_traction_ratio: float
     peak_wheel_friction_ratio: float
+    limits: LimitUse
+    contacts: tuple[RobotStoneContact, ...]
+    min_clearance_m: float
     handoff_time_s: float
     stone_poses: np.ndarray
     stone_velocities: np.ndarray
@@ -142,6 +233,7 @@ class ExecutionResult:
     wall_time_s: float
     robot_mass_kg: float
     wheel_friction: float
+    stones: StoneScene = field(repr=False)
     log_t: np.ndarray = field(repr=False)
     log_q: np.ndarray = field(repr=False)
 
@@ -218,19 +310,183 @@ def _controller(scene: RobotScene, ctx, spec: RobotSpec, stone: Stone, control) 
     )
 
 
-def _wheel_traction(results, wheel_bodies, mu: float) -> tuple[float, float]:
-    """Total horizontal wheel force [N] and the largest |f_t| / (mu f_n) of one wheel."""
-    total = ratio = 0.0
-    for i in range(results.num_point_pair_contacts()):
-        info = results.point_pair_contact_info(i)
-        if info.bodyA_index() in wheel_bodies or info.bodyB_index() in wheel_bodies:
-            f, nhat = info.contact_force(), info.point_pair().nhat_BA_W
-            fn = float(f @ nhat)
-            ft = float(np.linalg.norm(f - fn * nhat))
-            total += ft
-            if fn != 0.0:
-                ratio = max(ratio, ft / (mu * abs(fn)))
-    return total, ratio
+def _stone_states(scene: RobotScene, ctx) -> tuple[np.ndarray, np.ndarray]:
+    """Each stone's pose (K, 7) and velocity (K, 6) in the robot scene."""
+    instances = [s.body.model_instance() for s in scene.stones]
+    q = [scene.plant.GetPositions(ctx, i) for i in instances]
+    v = [scene.plant.GetVelocities(ctx, i) for i in instances]
+    return np.array(q), np.array(v)
+
+
+class _Coupled:
+    """The robot scene and the stones' scene stepped together, and the measurements of each step
+    (see the module docstring)."""
+
+    def __init__(self, scene: RobotScene, root, stones: StoneScene, spec: RobotSpec, contact):
+        plant, robot = scene.plant, scene.robot
+        self.scene, self.ctx_root, self.stones, self.plant = scene, root, stones, plant
+        self.ctx = plant.GetMyMutableContextFromRoot(root)
+        self.tracking = _Tracker()
+        self.instances = [s.body.model_instance() for s in scene.stones]
+        self.stone_of = {s.body.index(): i for i, s in enumerate(scene.stones)}
+        robot_bodies = plant.GetBodyIndices(robot.base_instance) + plant.GetBodyIndices(
+            robot.arm_instance
+        )
+        self.body_name = {b: plant.get_body(b).name() for b in robot_bodies}
+        self.held_body = scene.stones[0].body.index()
+        self.wheels = {j.child_body().index() for j in robot.wheel_joints}
+        self.wheel_v = np.array([j.velocity_start() for j in robot.wheel_joints])
+        self.arm_v = np.array([j.velocity_start() for j in robot.arm_joints])
+        self.rate_limits = np.array(robot.arm_velocity_limits_rad_s)
+        self.wheel_radius, self.mu = robot.wheel_radius_m, robot.wheel_friction
+        self.speed_limit = spec.max_wheel_speed_m_s
+        self.slip_speed = _SLIP_FACTOR * contact.stiction_tolerance_m_s
+        self.robot_geometries = set(robot.geometries)
+        self.stone_geometry = {g: i for i, s in enumerate(scene.stones) for g in s.shape_geometries}
+        self.contacts_port = plant.get_contact_results_output_port()
+        self.slip_s = dict.fromkeys(PHASES, 0.0)
+        self.speed_limit_s = self.rate_limit_s = 0.0
+        self.peak_wheel_speed = self.peak_rate = self.peak_force = self.peak_ratio = 0.0
+        self.peak_joint = 1
+        self.touches: dict[tuple[str, int], list] = {}
+        self.clearance = math.inf
+
+    def stone_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each stone's pose (K, 7) and velocity (K, 6) in the robot scene."""
+        return _stone_states(self.scene, self.ctx)
+
+    def wheel_torques(self, torques: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+        """The motors' torques: none that drives a wheel at the speed limit faster."""
+        omega = v[self.wheel_v]
+        speed = np.abs(omega) * self.wheel_radius
+        self.peak_wheel_speed = max(self.peak_wheel_speed, float(speed.max()))
+        held = (speed >= self.speed_limit) & (torques * omega > 0.0)
+        if held.any():
+            self.speed_limit_s += dt
+        return np.where(held, 0.0, torques)
+
+    def joint_rates(self, v: np.ndarray, dt: float) -> None:
+        """Record the arm's joint rates against their limits."""
+        ratio = np.abs(v[self.arm_v]) / self.rate_limits
+        worst = int(np.argmax(ratio))
+        if ratio[worst] > self.peak_rate:
+            self.peak_rate, self.peak_joint = float(ratio[worst]), worst + 1
+        if ratio[worst] > 1.0:
+            self.rate_limit_s += dt
+
+    def exchange_before(self, k: int, n_push: int) -> None:
+        """Before the step from step ``k``: copy every free stone from the stones' scene into the
+        robot scene; at the release (``k == n_push``) hand the held stone over: its planar state
+        goes into the stones' scene (which keeps its own height, tilt and vertical motion: the
+        two scenes' ice contacts are in equilibrium at depths a few um apart) and its contact
+        with the other stones becomes the stones' scene's."""
+        if k == n_push:
+            q0, v0 = self.stone_states()
+            yaw = 2.0 * math.atan2(q0[0, 3], q0[0, 0])
+            pose = np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw), 0.0, 0.0, 0.0])
+            pose[4:6], pose[6] = q0[0, 4:6], self.stones.rest_height_m
+            twist = np.array([0.0, 0.0, v0[0, 2], v0[0, 3], v0[0, 4], 0.0])
+            self.stones.unpark(0, pose, twist)
+            sg = self.scene.scene_graph
+            release_stone_geometry(
+                sg,
+                sg.GetMyMutableContextFromRoot(self.ctx_root),
+                self.scene.stones,
+                self.scene.stones[0],
+            )
+        q, v = self.stones.states()
+        for i in range(0 if k >= n_push else 1, len(self.instances)):
+            self.plant.SetPositions(self.ctx, self.instances[i], q[i])
+            self.plant.SetVelocities(self.ctx, self.instances[i], v[i])
+
+    def stones_near(self, pose) -> bool:
+        """True if a free stone moves or rests within ``_SYNC_RANGE_M`` of the base (before the
+        release the stones' scene is advanced only then: it is autonomous otherwise)."""
+        q, v = self.stones.states()
+        free = ~self.stones.parked
+        moving = np.any(np.abs(v[free, 3:5]) > 1e-3)
+        near = np.hypot(q[free, 4] - pose[0], q[free, 5] - pose[1]) < _SYNC_RANGE_M
+        return bool(moving or near.any())
+
+    def after_step(self, t: float, dt: float, phase: str, held: bool) -> None:
+        """Measure the step that ended at ``t`` and pass its robot-stone impulses on."""
+        results = self.contacts_port.Eval(self.ctx)
+        total, slid = 0.0, False
+        for n in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(n)
+            a, b = info.bodyA_index(), info.bodyB_index()
+            f = np.asarray(info.contact_force())
+            if a in self.wheels or b in self.wheels:
+                if a in self.stone_of or b in self.stone_of:
+                    self._touch(a, b, f, info, t, dt, phase, held)
+                    continue
+                nhat = info.point_pair().nhat_BA_W
+                fn = float(f @ nhat)
+                ft = float(np.linalg.norm(f - fn * nhat))
+                total += ft
+                if fn != 0.0:
+                    self.peak_ratio = max(self.peak_ratio, ft / (self.mu * abs(fn)))
+                slid |= info.slip_speed() > self.slip_speed
+            elif (a in self.stone_of) != (b in self.stone_of):
+                if a in self.body_name or b in self.body_name:
+                    self._touch(a, b, f, info, t, dt, phase, held)
+            elif held and self.held_body in (a, b):  # the held stone strikes a stone
+                self._touch(a, b, f, info, t, dt, phase, held)
+        self.peak_force = max(self.peak_force, total)
+        if slid:
+            self.slip_s[phase] += dt
+
+    def _touch(self, a, b, f, info, t, dt, phase, held) -> None:
+        """Record body a's force -f and body b's +f on a stone and pass the stone's impulse on
+        (the held stone counts as a robot body until the release)."""
+        if held and a == self.held_body:
+            robot, stone_body, force = a, b, f
+        elif held and b == self.held_body:
+            robot, stone_body, force = b, a, -f
+        elif b in self.stone_of:
+            robot, stone_body, force = a, b, f
+        else:
+            robot, stone_body, force = b, a, -f
+        stone = self.stone_of[stone_body]
+        body = "held_stone" if robot == self.held_body else self.body_name[robot]
+        record = self.touches.setdefault((body, stone), [phase, t - dt, not held, 0.0, 0.0])
+        record[2] = record[2] or not held
+        magnitude = float(np.linalg.norm(force))
+        record[3] += magnitude * dt
+        record[4] = max(record[4], magnitude)
+        if not (held and stone == 0):
+            self.stones.apply_impulse(stone, force * dt, info.contact_point())
+
+    def clearance_after_release(self) -> None:
+        """Track the smallest robot-stone distance (within 0.1 m) after the release."""
+        sg_ctx = self.scene.scene_graph.GetMyContextFromRoot(self.ctx_root)
+        query = self.scene.scene_graph.get_query_output_port().Eval(sg_ctx)
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(_CLEARANCE_RANGE_M):
+            a, b = pair.id_A, pair.id_B
+            if (a in self.robot_geometries and b in self.stone_geometry) or (
+                b in self.robot_geometries and a in self.stone_geometry
+            ):
+                self.clearance = min(self.clearance, float(pair.distance))
+
+    def contacts(self) -> tuple[RobotStoneContact, ...]:
+        """The robot-stone contacts recorded, by first touch."""
+        found = [
+            RobotStoneContact(body, stone, *record)
+            for (body, stone), record in self.touches.items()
+        ]
+        return tuple(sorted(found, key=lambda c: (c.first_time_s, c.stone, c.body)))
+
+    def limits(self) -> LimitUse:
+        """The limit use recorded."""
+        return LimitUse(
+            dict(self.slip_s),
+            self.speed_limit_s,
+            self.peak_wheel_speed,
+            self.speed_limit,
+            self.peak_rate,
+            self.peak_joint,
+            self.rate_limit_s,
+        )
 
 
 def _check_steps(steps: float) -> None:
@@ -245,6 +501,114 @@ def _check_steps(steps: float) -> None:
         )
 
 
+def _release(held, ctx, t: float) -> ReleaseMeasurement:
+    X, V = held.EvalPoseInWorld(ctx), held.EvalSpatialVelocityInWorld(ctx)
+    p, w = X.translation(), V.translational()
+    return ReleaseMeasurement(
+        float(t),
+        float(p[0]),
+        float(p[1]),
+        math.hypot(w[0], w[1]),
+        math.atan2(w[1], w[0]),
+        float(V.rotational()[2]),
+    )
+
+
+def _open_grip(scene: RobotScene, ctx) -> None:
+    for constants in ("ForceStiffness", "ForceDamping", "TorqueStiffness", "TorqueDamping"):
+        getattr(scene.grip, f"Set{constants}Constants")(ctx, np.zeros(3))
+
+
+class _Schedule(NamedTuple):
+    """The step counts of a run: release step, earliest and latest end, the reference."""
+
+    n_push: int
+    dt: float
+    n_min: int
+    n_max: int
+    n_handoff: int | None
+    tau: np.ndarray
+
+
+def _schedule(trajectory, contact, control, brake, handoff_s) -> _Schedule:
+    t0, t_rel = float(trajectory.t[0]), trajectory.release_time_s
+    n_push = max(1, math.ceil((t_rel - t0) / contact.time_step_s - 1e-9))
+    dt = (t_rel - t0) / n_push
+    v_end = float(np.hypot(*trajectory.sample(trajectory.t[-1]).base_velocity[0, :2]))
+    t_stop = max(trajectory.t[-1] - t0 + v_end / brake, t_rel - t0 + control.post_release_s)
+    _check_steps(n_push + (t_stop - (t_rel - t0) + control.max_brake_s) / dt)
+    n_min = n_push + max(1, math.ceil((t_stop - (t_rel - t0)) / dt))
+    n_max = n_min + math.ceil(control.max_brake_s / dt)
+    n_handoff = None
+    if handoff_s is not None:
+        if not handoff_s > t_rel:
+            raise InvalidParameter("handoff_s", handoff_s, f"> release_time_s = {t_rel:g} s")
+        n_handoff = n_push + max(1, math.ceil((handoff_s - t_rel) / dt - 1e-9))
+        _check_steps(n_handoff)
+        n_max = max(n_max, n_handoff)
+    return _Schedule(n_push, dt, n_min, n_max, n_handoff, np.arange(n_max + 1) * dt)
+
+
+def _phase(k: int, plan: _Schedule, ref) -> str:
+    """The phase of the step that ends at step ``k``."""
+    if k <= plan.n_push:
+        return "push"
+    moving = np.any(np.abs(ref.velocity[k]) > 1e-9) or np.any(np.abs(ref.velocity[k - 1]) > 1e-9)
+    return "braking" if moving else "stopped"
+
+
+def _check(trajectory: Trajectory, control: ControlParams, contact: ContactParams) -> None:
+    duration = trajectory.duration_s
+    if not duration <= MAX_DURATION_S:
+        raise ResourceLimitExceeded(
+            "trajectory duration",
+            duration,
+            MAX_DURATION_S,
+            "s",
+            "a throw lasts seconds; check the trajectory's times",
+        )
+    _check_steps((duration + control.max_brake_s) / contact.time_step_s)  # a lower bound
+    t0, t_rel = float(trajectory.t[0]), trajectory.release_time_s
+    if t_rel <= t0:
+        raise InvalidParameter("release_time_s", t_rel, f"> t[0] = {t0:g} s (a push before it)")
+    if trajectory.n_arm_joints != 6:
+        raise InvalidParameter("arm_q", f"{trajectory.n_arm_joints} joints", "6 arm joints")
+    if trajectory.base_velocity is None:
+        raise InvalidParameter("base_velocity", None, "a trajectory with velocities")
+
+
+class _Tracker:
+    """The largest tracking errors, to the release and after it."""
+
+    def __init__(self) -> None:
+        self.errors = np.zeros(5)
+
+    def add(self, k: int, n_push: int, ref, pose, velocity, arm_q) -> None:
+        position_error = math.hypot(ref.pose[k, 0] - pose[0], ref.pose[k, 1] - pose[1])
+        if k > n_push:
+            self.errors[4] = max(self.errors[4], position_error)
+            return
+        speed_error = math.hypot(*ref.velocity[k, :2]) - math.hypot(velocity[0], velocity[1])
+        now = (
+            position_error,
+            abs(math.remainder(ref.pose[k, 2] - pose[2], 2.0 * math.pi)),
+            float(np.max(np.abs(arm_q - ref.arm_q[k]))),
+            abs(speed_error),
+        )
+        self.errors[:4] = np.maximum(self.errors[:4], now)
+
+    def result(self) -> TrackingErrors:
+        return TrackingErrors(*(float(e) for e in self.errors))
+
+
+def _base_state(q, v, base_q: int, base_v: int):
+    qw, qx, qy, qz = q[base_q : base_q + 4]
+    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    pose = (q[base_q + 4], q[base_q + 5], psi)
+    velocity = (v[base_v + 3], v[base_v + 4], v[base_v + 2])
+    return pose, velocity
+
+
 def execute(
     trajectory: Trajectory,
     layout_xy=(),
@@ -256,6 +620,7 @@ def execute(
     control: ControlParams = DEFAULT_CONTROL,
     meshes: bool = False,
     log_period_s: float = 1.0 / 30.0,
+    handoff_s: float | None = None,
 ) -> ExecutionResult:
     """Run ``trajectory`` in the robot scene with resting stones at ``layout_xy``.
 
@@ -271,39 +636,26 @@ def execute(
         control: Gains and limits.
         meshes: Load the arm's visual meshes (needed only for a viewer).
         log_period_s: Period [s] of the logged positions (for replays).
+        handoff_s: Time [s] (the trajectory's clock, after the release) at which the robot
+            scene ends; default: once the base has stopped.
 
     Raises:
         InvalidParameter: The trajectory has no velocities, not six arm joints, a release at
-            its first sample, or does not start with the stone in the hand.
+            its first sample, or does not start with the stone in the hand; a hand-off before
+            the release.
         ResourceLimitExceeded: The trajectory lasts longer than :data:`MAX_DURATION_S`, or would
             take more than :data:`MAX_STEPS` steps; raised before anything is built.
     """
-    duration = trajectory.duration_s
-    if not duration <= MAX_DURATION_S:
-        raise ResourceLimitExceeded(
-            "trajectory duration",
-            duration,
-            MAX_DURATION_S,
-            "s",
-            "a throw lasts seconds; check the trajectory's times",
-        )
-    _check_steps((duration + control.max_brake_s) / contact.time_step_s)  # a lower bound
+    _check(trajectory, control, contact)
     from pydrake.systems.analysis import Simulator
 
     layout = np.asarray(layout_xy, dtype=float).reshape(-1, 2)
-    t0, t_rel = float(trajectory.t[0]), trajectory.release_time_s
-    if t_rel <= t0:
-        raise InvalidParameter("release_time_s", t_rel, f"> t[0] = {t0:g} s (a push before it)")
-    if trajectory.n_arm_joints != 6:
-        raise InvalidParameter("arm_q", f"{trajectory.n_arm_joints} joints", "6 arm joints")
-    if trajectory.base_velocity is None:
-        raise InvalidParameter("base_velocity", None, "a trajectory with velocities")
+    t0 = float(trajectory.t[0])
     wall = time.perf_counter()
-    n_push = max(1, math.ceil((t_rel - t0) / contact.time_step_s - 1e-9))
-    dt = (t_rel - t0) / n_push
+    n_push = max(1, math.ceil((trajectory.release_time_s - t0) / contact.time_step_s - 1e-9))
     scene = build_robot_scene(
         1 + len(layout),
-        dt,
+        (trajectory.release_time_s - t0) / n_push,
         spec=spec,
         sheet=sheet,
         stone=stone,
@@ -313,111 +665,96 @@ def execute(
     )
     plant, robot = scene.plant, scene.robot
     simulator = Simulator(scene.diagram)
-    ctx = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    root = simulator.get_mutable_context()
+    ctx = plant.GetMyMutableContextFromRoot(root)
     _place(scene, ctx, trajectory, layout, spec, contact)
     base = _controller(scene, ctx, spec, stone, control)
-
     brake = control.brake_fraction * spec.traction_limit_n / base.mass
-    v_end = float(np.hypot(*trajectory.sample(trajectory.t[-1]).base_velocity[0, :2]))
-    t_stop = max(trajectory.t[-1] - t0 + v_end / brake, t_rel - t0 + control.post_release_s)
-    _check_steps(n_push + (t_stop - (t_rel - t0) + control.max_brake_s) / dt)
-    n_min = n_push + max(1, math.ceil((t_stop - (t_rel - t0)) / dt))
-    n_max = n_min + math.ceil(control.max_brake_s / dt)
-    tau = np.arange(n_max + 1) * dt
-    ref = base_reference(trajectory, t0 + tau, brake)
+    plan = _schedule(trajectory, contact, control, brake, handoff_s)
+    ref = base_reference(trajectory, t0 + plan.tau, brake)
+    stones = StoneScene(
+        *_stone_states(scene, ctx), t_start_s=t0, sheet=sheet, stone=stone, contact=contact
+    )
+    stones.park(0)
+    coupled = _Coupled(scene, root, stones, spec, contact)
+    release, k, log_t, log_q = _run(
+        simulator, scene, ctx, coupled, base, plan, ref, t0, log_period_s
+    )
+    poses, twists = coupled.stones.states()
+    return ExecutionResult(
+        release=release,
+        tracking=coupled.tracking.result(),
+        peak_traction_n=coupled.peak_force,
+        peak_traction_ratio=coupled.peak_force / spec.traction_limit_n,
+        peak_wheel_friction_ratio=coupled.peak_ratio,
+        limits=coupled.limits(),
+        contacts=coupled.contacts(),
+        min_clearance_m=coupled.clearance,
+        handoff_time_s=float(t0 + plan.tau[k]),
+        stone_poses=poses,
+        stone_velocities=twists,
+        time_step_s=plan.dt,
+        steps=k,
+        wall_time_s=time.perf_counter() - wall,
+        robot_mass_kg=robot.mass_kg,
+        wheel_friction=robot.wheel_friction,
+        stones=coupled.stones,
+        log_t=np.array(log_t),
+        log_q=np.array(log_q),
+    )
 
+
+def _run(simulator, scene, ctx, coupled: _Coupled, base, plan: _Schedule, ref, t0, log_period_s):
+    """The step loop: actuate, log, track, release, stop; exchange, step both scenes."""
+    plant, robot = scene.plant, scene.robot
     arm_v = np.array([j.velocity_start() for j in robot.arm_joints])
     arm_q = np.array([j.position_start() for j in robot.arm_joints])
-    base_q, base_v = (
-        robot.base_body.floating_positions_start(),
-        robot.base_body.floating_velocities_start_in_v(),
-    )
+    base_q = robot.base_body.floating_positions_start()
+    base_v = robot.base_body.floating_velocities_start_in_v()
     ports = (
         plant.get_actuation_input_port(robot.base_instance),
         plant.get_actuation_input_port(robot.arm_instance),
         plant.get_desired_state_input_port(robot.arm_instance),
     )
-    contacts = plant.get_contact_results_output_port()
-    wheel_bodies = {j.child_body().index() for j in robot.wheel_joints}
-    held = scene.stones[0].body
-
-    errors = np.zeros(5)
-    peak_force = peak_ratio = 0.0
     log_t, log_q, next_log = [], [], 0.0
     release = None
     simulator.Initialize()
     k = 0
     while True:
         q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
-        qw, qx, qy, qz = q[base_q : base_q + 4]
-        psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        pose = (q[base_q + 4], q[base_q + 5], psi)
-        velocity = (v[base_v + 3], v[base_v + 4], v[base_v + 2])
-        ports[0].FixValue(
-            ctx, base.torques(pose, velocity, ref.pose[k], ref.velocity[k], ref.acceleration[k])
-        )
+        pose, velocity = _base_state(q, v, base_q, base_v)
+        torques = base.torques(pose, velocity, ref.pose[k], ref.velocity[k], ref.acceleration[k])
+        ports[0].FixValue(ctx, coupled.wheel_torques(torques, v, plan.dt))
         ports[1].FixValue(ctx, -plant.CalcGravityGeneralizedForces(ctx)[arm_v])
         ports[2].FixValue(ctx, np.concatenate([ref.arm_q[k], ref.arm_dq[k]]))
-        if tau[k] + 1e-9 >= next_log:
-            log_t.append(t0 + tau[k])
+        coupled.joint_rates(v, plan.dt if k else 0.0)
+        if plan.tau[k] + 1e-9 >= next_log:
+            log_t.append(t0 + plan.tau[k])
             log_q.append(q.copy())
             next_log += log_period_s
-        position_error = math.hypot(ref.pose[k, 0] - pose[0], ref.pose[k, 1] - pose[1])
-        if k <= n_push:
-            speed_error = math.hypot(*ref.velocity[k, :2]) - math.hypot(velocity[0], velocity[1])
-            errors[:4] = np.maximum(
-                errors[:4],
-                (
-                    position_error,
-                    abs(math.remainder(ref.pose[k, 2] - psi, 2.0 * math.pi)),
-                    float(np.max(np.abs(q[arm_q] - ref.arm_q[k]))),
-                    abs(speed_error),
-                ),
-            )
-        else:
-            errors[4] = max(errors[4], position_error)
-        if k > 0:
-            total, ratio = _wheel_traction(contacts.Eval(ctx), wheel_bodies, robot.wheel_friction)
-            peak_force, peak_ratio = max(peak_force, total), max(peak_ratio, ratio)
-        if k == n_push:
-            X, V = held.EvalPoseInWorld(ctx), held.EvalSpatialVelocityInWorld(ctx)
-            p, w = X.translation(), V.translational()
-            release = ReleaseMeasurement(
-                float(t0 + tau[k]),
-                float(p[0]),
-                float(p[1]),
-                math.hypot(w[0], w[1]),
-                math.atan2(w[1], w[0]),
-                float(V.rotational()[2]),
-            )
-            for constants in ("ForceStiffness", "ForceDamping", "TorqueStiffness", "TorqueDamping"):
-                getattr(scene.grip, f"Set{constants}Constants")(ctx, np.zeros(3))
+        coupled.tracking.add(k, plan.n_push, ref, pose, velocity, q[arm_q])
+        if k == plan.n_push:
+            release = _release(scene.stones[0].body, ctx, t0 + plan.tau[k])
+            _open_grip(scene, ctx)
+        if k > plan.n_push:
+            coupled.clearance_after_release()
         stopped = math.hypot(velocity[0], velocity[1]) < _REST_SPEED_M_S
-        if k >= n_min and ((stopped and abs(velocity[2]) < _REST_SPEED_M_S) or k >= n_max):
+        if plan.n_handoff is not None:
+            if k >= plan.n_handoff:
+                break
+        elif k >= plan.n_min and (
+            (stopped and abs(velocity[2]) < _REST_SPEED_M_S) or k >= plan.n_max
+        ):
             break
+        synced = k >= plan.n_push or coupled.stones_near(pose)
+        if synced:
+            coupled.stones.advance_to(t0 + plan.tau[k])
+            coupled.exchange_before(k, plan.n_push)
+        simulator.AdvanceTo(plan.tau[k + 1])
+        coupled.after_step(t0 + plan.tau[k + 1], plan.dt, _phase(k + 1, plan, ref), k < plan.n_push)
+        if synced:
+            coupled.stones.advance_to(t0 + plan.tau[k + 1])
         k += 1
-        simulator.AdvanceTo(tau[k])
-    assert release is not None  # n_min > n_push: the loop passed the release step
-
-    poses, twists = [], []
-    for body in scene.stones:
-        i = body.body.model_instance()
-        poses.append(plant.GetPositions(ctx, i))
-        twists.append(plant.GetVelocities(ctx, i))
-    return ExecutionResult(
-        release=release,
-        tracking=TrackingErrors(*(float(e) for e in errors)),
-        peak_traction_n=peak_force,
-        peak_traction_ratio=peak_force / spec.traction_limit_n,
-        peak_wheel_friction_ratio=peak_ratio,
-        handoff_time_s=float(t0 + tau[k]),
-        stone_poses=np.array(poses),
-        stone_velocities=np.array(twists),
-        time_step_s=dt,
-        steps=k,
-        wall_time_s=time.perf_counter() - wall,
-        robot_mass_kg=robot.mass_kg,
-        wheel_friction=robot.wheel_friction,
-        log_t=np.array(log_t),
-        log_q=np.array(log_q),
-    )
+    coupled.stones.advance_to(t0 + plan.tau[k])
+    assert release is not None  # n_min > n_push and n_handoff > n_push: the release was passed
+    return release, k, log_t, log_q

@@ -2,13 +2,20 @@
 
 :func:`add_robot` parses the descriptions of :mod:`sim.drake.assets` (the same files the
 Pinocchio model of :mod:`robots.model` reads), welds the arm's root to the base at
-``RobotSpec.arm_mount_*``, gives each wheel a contact sphere and a motor, and each arm joint a
-motor with the URDF's effort limit. :func:`build_robot_scene` adds the ice, the stones and the
-grip (see :mod:`sim.drake.execute`) and finalizes a discrete plant.
+``RobotSpec.arm_mount_*``, gives each wheel a contact sphere and a motor, each arm joint a motor
+with the URDF's effort limit, the chassis its URDF box and every arm link the convex hull of its
+URDF collision mesh (point contact takes a mesh's convex hull), all with the robot-stone contact
+material: the robot touches stones wherever its shape meets theirs. The robot's own geometries
+are filtered from each other (the arm's hulls overlap at the joints; the robot is a chain of
+joints, not of contacts). :func:`build_robot_scene` adds the ice, the stones and the grip (see
+:mod:`sim.drake.execute`) and finalizes a discrete plant.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
+from pathlib import Path
 from typing import Any, NamedTuple
 
 from robots._validate import positive
@@ -21,12 +28,19 @@ from sim.drake.scene import (
     add_ice,
     add_stone,
     contact_material,
-    filter_stone_sides_from_ice,
+    filter_stone_geometry,
     pair_friction,
 )
 from sim.params import GRAVITY, PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
-__all__ = ["RobotBodies", "RobotScene", "add_robot", "build_robot_scene", "GRIP_HAND_FRAME"]
+__all__ = [
+    "RobotBodies",
+    "RobotScene",
+    "add_robot",
+    "filter_robot_geometry",
+    "build_robot_scene",
+    "GRIP_HAND_FRAME",
+]
 
 GRIP_HAND_FRAME = "grip_hand"
 """Name of the hand's handle frame in the robot scene (``robots.model.HANDLE_FRAME``)."""
@@ -45,6 +59,10 @@ class RobotBodies(NamedTuple):
         wheel_radius_m: Wheel radius in [m].
         mass_kg: Mass the wheels carry (base and arm) in [kg].
         wheel_friction: Wheel-ice friction coefficient, F_m_h / (mass g).
+        geometries: GeometryIds of all the robot's collision geometries.
+        arm_geometries: GeometryIds of the arm's (and hand's) collision hulls.
+        arm_velocity_limits_rad_s: The six arm joints' velocity limits [rad/s] (the URDF's,
+            which the planner's model reads too).
     """
 
     base_instance: Any
@@ -57,6 +75,61 @@ class RobotBodies(NamedTuple):
     wheel_radius_m: float
     mass_kg: float
     wheel_friction: float
+    geometries: tuple
+    arm_geometries: tuple
+    arm_velocity_limits_rad_s: tuple
+
+
+def _hull_file(path: str) -> str:
+    """A cached ``.obj`` of the convex hull of the mesh at ``path`` (beside it): registering it
+    computes the hull of ~1e3 points instead of ~1e4 (tens of ms per link, each scene)."""
+    from pydrake.geometry import Convex
+
+    source = Path(path)
+    target = source.with_name(f"{source.stem}.hull.obj")
+    if target.is_file():
+        return str(target)
+    hull = Convex(str(source)).GetConvexHull()
+    lines = []
+    for i in range(hull.num_vertices()):
+        x, y, z = (float(c) for c in hull.vertex(i))
+        lines.append(f"v {x!r} {y!r} {z!r}")
+    for f in range(hull.num_elements()):
+        face = hull.element(f)
+        lines.append("f " + " ".join(str(face.vertex(j) + 1) for j in range(face.num_vertices())))
+    fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".obj")
+    with os.fdopen(fd, "w", encoding="utf-8") as out:
+        out.write("\n".join(lines) + "\n")
+    os.replace(tmp, target)
+    return str(target)
+
+
+def _add_shapes(plant, files, base, arm, params: ContactParams) -> tuple[list, list]:
+    """Register the chassis boxes and the arm links' hulls; return (chassis ids, arm ids)."""
+    from pydrake.geometry import Box, Convex
+    from pydrake.math import RigidTransform
+
+    material = contact_material(
+        params.robot_stiffness_n_m, params.robot_dissipation_s_m, params.robot_friction
+    )
+    chassis = []
+    for link, size, origin in files.chassis_boxes:
+        body = plant.GetBodyByName(link, base)
+        chassis.append(
+            plant.RegisterCollisionGeometry(
+                body, RigidTransform(vec(origin)), Box(*size), f"{link}_box", material
+            )
+        )
+    hulls = []
+    for link, paths in files.arm_collision_meshes.items():
+        body = plant.GetBodyByName(link, arm)
+        for k, path in enumerate(paths):
+            hulls.append(
+                plant.RegisterCollisionGeometry(
+                    body, RigidTransform(), Convex(_hull_file(path)), f"{link}_hull_{k}", material
+                )
+            )
+    return chassis, hulls
 
 
 def add_robot(
@@ -71,7 +144,12 @@ def add_robot(
 
     The arm's six joints get actuators with the URDF's effort limits (their PD gains are set by
     the executor); the four wheels get actuators limited to ``wheel_torque_limit_n_m`` [N m].
-    The wheel-ice friction is F_m_h / (m g) with m the parsed mass of base and arm.
+    The wheel-ice friction is F_m_h / (m g) with m the parsed mass of base and arm. The chassis
+    and the arm get their collision shapes (module docstring); filter them from each other with
+    :func:`filter_robot_geometry` once the plant is finalized.
+
+    Raises:
+        ModelLoadError: The arm's collision meshes cannot be converted (no ``assimp``).
     """
     from pydrake.geometry import Sphere
     from pydrake.math import RigidTransform, RollPitchYaw
@@ -82,6 +160,12 @@ def add_robot(
 
     positive("wheel_torque_limit_n_m", wheel_torque_limit_n_m)
     files = robot_descriptions(spec, meshes=meshes)
+    if not files.arm_collision_meshes:
+        from robots.errors import ModelLoadError
+
+        raise ModelLoadError(
+            "the arm's collision meshes need the assimp command of cmeel-assimp (from pin)"
+        )
     parser = Parser(plant)
     parser.SetAutoRenaming(True)
     (base,) = parser.AddModelsFromString(files.base_urdf, "urdf")
@@ -97,15 +181,18 @@ def add_robot(
     wheel = contact_material(
         params.ice_stiffness_n_m, params.ice_dissipation_s_m, pair_friction(wheel_mu)
     )
-    wheel_joints = []
+    chassis, hulls = _add_shapes(plant, files, base, arm, params)
+    wheel_joints, wheel_geometries = [], []
     for name in WHEEL_NAMES:
         joint = plant.GetJointByName(f"wheel_{name}_joint", base)
-        plant.RegisterCollisionGeometry(
-            joint.child_body(),
-            RigidTransform(),
-            Sphere(files.wheel_radius_m),
-            f"wheel_{name}_contact",
-            wheel,
+        wheel_geometries.append(
+            plant.RegisterCollisionGeometry(
+                joint.child_body(),
+                RigidTransform(),
+                Sphere(files.wheel_radius_m),
+                f"wheel_{name}_contact",
+                wheel,
+            )
         )
         plant.AddJointActuator(f"wheel_{name}_motor", joint, wheel_torque_limit_n_m)
         wheel_joints.append(joint)
@@ -126,6 +213,24 @@ def add_robot(
         files.wheel_radius_m,
         mass,
         wheel_mu,
+        tuple(chassis + hulls + wheel_geometries),
+        tuple(hulls),
+        tuple(files.arm_velocity_limits_rad_s[name] for name in ARM_JOINTS),
+    )
+
+
+def filter_robot_geometry(scene_graph, robot: RobotBodies, ice) -> None:
+    """Exclude contact between any two of the robot's own collision geometries, and between the
+    ice and the chassis and arm (only the wheels touch the ice; signed distances between the
+    ice's half-space and a box or a hull are not defined in Drake)."""
+    from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+
+    wheels = set(robot.geometries[-len(robot.wheel_joints) :])
+    body = [g for g in robot.geometries if g not in wheels]
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration()
+        .ExcludeWithin(GeometrySet(list(robot.geometries)))
+        .ExcludeBetween(GeometrySet(ice), GeometrySet(body))
     )
 
 
@@ -237,6 +342,7 @@ def build_robot_scene(
             f"{joint.name()}_motor", robot.arm_instance
         ).set_controller_gains(gains)
     plant.Finalize()
-    filter_stone_sides_from_ice(scene_graph, ice, stones)
+    filter_stone_geometry(scene_graph, ice, stones, held=stones[0])
+    filter_robot_geometry(scene_graph, robot, ice)
     diagram = builder.Build() if own else None
     return RobotScene(diagram, plant, scene_graph, robot, stones, grip)

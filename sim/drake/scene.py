@@ -2,16 +2,18 @@
 
 Contact model (choices measured in ``docs/drake_validation.md``):
 
-* Point contact everywhere. The ice is a half-space at z = 0. A stone is a cylinder (radius r,
-  height ``StonePayload.height_m``) whose contact with the ice is a ring of small spheres (its
-  running band: one cylinder face on a plane has a whole disc of deepest points) and whose
-  contact with other stones is a sphere of radius r at half height: at equal heights two such
-  spheres touch at their equators with a horizontal normal, as the cylinders' sides would. The
-  stone's sphere and the ice are filtered from each other; stone-stone friction is zero (DESIGN
-  section 3: no tangential friction).
+* The ice is a half-space at z = 0. A stone's collision geometry is its shape: a cylinder of
+  its radius and height (``StonePayload.height_m``), the cap on it and the handle, as its
+  visuals. Its contact with the ice is a ring of small spheres (its running band: one cylinder
+  face on a plane has a whole disc of deepest points); the stone's shapes are filtered from the
+  ice. Stone-stone contact is the closed-form contact of two upright cylinders' sides of
+  :mod:`sim.drake.stone_contact` (loading stiffness ``ContactParams.stone_stiffness_n_m``,
+  restitution ``Stone.restitution``, no friction between stones, as in the analytic model), so
+  the stones' shapes are filtered from each other in Drake's own query; they touch the robot.
 * The robot's wheels touch the ice through spheres of the wheel radius (one contact point under
-  each wheel centre); the chassis keeps its URDF box; the arm has no collision geometry (see
-  :mod:`sim.drake.robot`).
+  each wheel centre); the chassis keeps its URDF box and the arm its links' meshes (point
+  contact takes a mesh's convex hull), see :mod:`sim.drake.robot`. Robot-stone contacts use
+  ``ContactParams.robot_stiffness_n_m`` and ``robot_friction``.
 * Drake combines two geometries' friction as 2 mu1 mu2 / (mu1 + mu2), stiffness in series and
   Hunt & Crossley dissipation weighted by stiffness. Every geometry here gets twice the pair
   stiffness and the pair's dissipation, and the ice a friction of 1; the other side's friction
@@ -20,11 +22,13 @@ Contact model (choices measured in ``docs/drake_validation.md``):
   when all four wheels slide; m_robot is the mass the wheels carry, the held stone rests on the
   ice).
 
-Two plants use these pieces: the robot scene (discrete, SAP solver with the ``lagged``
-approximation: exact Coulomb deceleration on sliding feet, see the study) and the glide scene
-(stones only, continuous time with an error-controlled integrator, where a stone-stone impact
-with zero dissipation keeps a restitution of 1 to within 1e-4, which no fixed-step discrete
-scheme reaches at a usable step).
+Two plants use these pieces, run side by side (:mod:`sim.drake.execute`): the robot scene
+(discrete, SAP solver with the ``lagged`` approximation: exact Coulomb deceleration on sliding
+feet, see the study) and the stones' scene (stones only, continuous time with an
+error-controlled integrator, which resolves a stiff stone-stone impact in as many steps as it
+needs; no fixed-step discrete scheme keeps the restitution at a usable step). The stones' scene
+owns the stones from the first step: every stone-stone impact, before or after the release, is
+resolved there.
 """
 
 from __future__ import annotations
@@ -47,7 +51,8 @@ __all__ = [
     "StoneBody",
     "add_ice",
     "add_stone",
-    "filter_stone_sides_from_ice",
+    "filter_stone_geometry",
+    "release_stone_geometry",
     "pair_friction",
     "contact_material",
     "STONE_HEIGHT_M",
@@ -71,9 +76,11 @@ class ContactParams:
         ice_stiffness_n_m: Point-contact stiffness of one stone foot or one wheel on the ice,
             in [N/m] (the pair's; each geometry gets twice this).
         ice_dissipation_s_m: Hunt & Crossley dissipation of those contacts in [s/m].
-        stone_stiffness_n_m: Point-contact stiffness of two stones' spheres in [N/m].
-        stone_dissipation_s_m: Hunt & Crossley dissipation of stone-stone contact in [s/m];
-            0 gives a restitution of 1 in continuous time.
+        stone_stiffness_n_m: Loading stiffness k of two stones' side contact in [N/m]
+            (:mod:`sim.drake.stone_contact`; the restitution is the Stone's).
+        robot_stiffness_n_m: Point-contact stiffness of a robot body on a stone in [N/m].
+        robot_dissipation_s_m: Hunt & Crossley dissipation of that contact in [s/m].
+        robot_friction: Friction coefficient of that contact.
         stiction_tolerance_m_s: Regularisation speed of friction in [m/s]: below it friction
             is a steep viscous law, above it Coulomb.
         foot_count: Number of contact spheres on a stone's running band (>= 3).
@@ -90,8 +97,10 @@ class ContactParams:
     approximation: str = "lagged"
     ice_stiffness_n_m: float = 1e6
     ice_dissipation_s_m: float = 50.0
-    stone_stiffness_n_m: float = 1e7
-    stone_dissipation_s_m: float = 0.0
+    stone_stiffness_n_m: float = 1e9
+    robot_stiffness_n_m: float = 1e6
+    robot_dissipation_s_m: float = 10.0
+    robot_friction: float = 0.2
     stiction_tolerance_m_s: float = 1e-4
     foot_count: int = 4
     foot_ring_radius_m: float = 0.06
@@ -106,6 +115,8 @@ class ContactParams:
             "time_step_s",
             "ice_stiffness_n_m",
             "stone_stiffness_n_m",
+            "robot_stiffness_n_m",
+            "robot_friction",
             "stiction_tolerance_m_s",
             "foot_ring_radius_m",
             "foot_radius_m",
@@ -115,7 +126,7 @@ class ContactParams:
         ):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         in_range("time_step_s", self.time_step_s, 1e-6, 0.01)
-        for name in ("ice_dissipation_s_m", "stone_dissipation_s_m"):
+        for name in ("ice_dissipation_s_m", "robot_dissipation_s_m"):
             object.__setattr__(self, name, non_negative(name, getattr(self, name)))
         if self.approximation not in ("lagged", "similar", "sap"):
             raise InvalidParameter(
@@ -134,13 +145,16 @@ class StoneBody(NamedTuple):
 
     Attributes:
         body: Its rigid body; the body frame is at the centre of the bottom face, +z up.
-        side_geometry: GeometryId of its stone-stone contact sphere.
+        shape_geometries: GeometryIds of its shape (body cylinder, cap, handle), which touch
+            the robot and neither the ice nor other stones.
+        foot_geometries: GeometryIds of its feet on the ice.
         rest_height_m: Height of the body origin at rest on the ice in [m] (< 0: the feet's
             static penetration).
     """
 
     body: Any
-    side_geometry: Any
+    shape_geometries: tuple
+    foot_geometries: tuple
     rest_height_m: float
 
 
@@ -247,6 +261,34 @@ def add_ice(
     return ice
 
 
+_CAP_RADIUS = 0.6
+"""Radius of the stone's cap as a share of the stone radius."""
+_CAP_HEIGHT_M = 0.02
+"""Height of the cap on the stone's top [m]."""
+_HANDLE_SIZE_M = (0.11, 0.025, 0.02)
+"""Length (for a 0.1 m stone; it scales with the radius), width and height of the handle [m]."""
+
+
+def _stone_shapes(radius: float, height: float):
+    """(name, pose translation, shape) of a stone's body, cap and handle in its body frame."""
+    from pydrake.geometry import Box, Cylinder
+
+    length, width, thick = _HANDLE_SIZE_M
+    return (
+        ("granite", (0.0, 0.0, 0.5 * height), Cylinder(radius, height)),
+        (
+            "cap",
+            (0.0, 0.0, height + 0.5 * _CAP_HEIGHT_M),
+            Cylinder(_CAP_RADIUS * radius, _CAP_HEIGHT_M),
+        ),
+        (
+            "handle",
+            (0.2 * radius, 0.0, height + _CAP_HEIGHT_M + 0.5 * thick + 0.005),
+            Box(length * radius / 0.1, width, thick),
+        ),
+    )
+
+
 def add_stone(
     plant,
     name: str,
@@ -256,17 +298,17 @@ def add_stone(
     handle_rgba=(0.85, 0.1, 0.1, 1.0),
     model_instance=None,
 ) -> StoneBody:
-    """Add a free stone body with its feet, its stone-stone sphere and its visuals.
+    """Add a free stone body with its feet, its shape (collision and visual) and its colours.
 
     Args:
         plant: A MultibodyPlant, not finalized.
         name: Body name (unique in the plant).
         stone: Radius, mass and friction force of the stone.
         params: Contact parameters.
-        handle_rgba: Colour of the handle (the team).
+        handle_rgba: Colour of the cap and handle (the team).
         model_instance: Model instance to add it to (default: a new one named ``name``).
     """
-    from pydrake.geometry import Box, Cylinder, Sphere
+    from pydrake.geometry import Sphere
     from pydrake.math import RigidTransform
     from pydrake.multibody.tree import SpatialInertia
 
@@ -287,44 +329,52 @@ def add_stone(
         raise InvalidParameter(
             "foot_ring_radius_m", ring, f"< stone radius - foot radius = {radius - r_foot:g}"
         )
+    feet = []
     for k in range(n):
         angle = 2.0 * np.pi * (k + 0.5) / n
         pose = RigidTransform(vec([ring * np.cos(angle), ring * np.sin(angle), r_foot]))
-        plant.RegisterCollisionGeometry(body, pose, Sphere(r_foot), f"foot_{k}", foot)
-    side_props = contact_material(params.stone_stiffness_n_m, params.stone_dissipation_s_m, 0.0)
-    side = plant.RegisterCollisionGeometry(
-        body, RigidTransform(vec([0.0, 0.0, 0.5 * height])), Sphere(radius), "side", side_props
+        feet.append(plant.RegisterCollisionGeometry(body, pose, Sphere(r_foot), f"foot_{k}", foot))
+    material = contact_material(
+        params.robot_stiffness_n_m, params.robot_dissipation_s_m, params.robot_friction
     )
-    plant.RegisterVisualGeometry(
-        body,
-        RigidTransform(vec([0.0, 0.0, 0.5 * height])),
-        Cylinder(radius, height),
-        "granite",
-        [0.45, 0.46, 0.5, 1.0],
-    )
-    plant.RegisterVisualGeometry(
-        body,
-        RigidTransform(vec([0.0, 0.0, height + 0.01])),
-        Cylinder(0.6 * radius, 0.02),
-        "cap",
-        list(handle_rgba),
-    )
-    plant.RegisterVisualGeometry(
-        body,
-        RigidTransform(vec([0.02, 0.0, height + 0.035])),
-        Box(1.1 * radius, 0.025, 0.02),
-        "handle",
-        list(handle_rgba),
-    )
+    shapes = []
+    for part, xyz, shape in _stone_shapes(radius, height):
+        pose = RigidTransform(vec(xyz))
+        shapes.append(plant.RegisterCollisionGeometry(body, pose, shape, part, material))
+        rgba = [0.45, 0.46, 0.5, 1.0] if part == "granite" else list(handle_rgba)
+        plant.RegisterVisualGeometry(body, pose, shape, part, rgba)
     penetration = stone.mass_kg * GRAVITY / (n * params.ice_stiffness_n_m)
-    return StoneBody(body, side, -penetration)
+    return StoneBody(body, tuple(shapes), tuple(feet), -penetration)
 
 
-def filter_stone_sides_from_ice(scene_graph, ice, stones) -> None:
-    """Exclude contact between the ice and every stone's stone-stone sphere."""
+def filter_stone_geometry(scene_graph, ice, stones, held: StoneBody | None = None) -> None:
+    """Exclude the stones' shapes from the ice and every stone geometry from the other stones'
+    (their contact is :mod:`sim.drake.stone_contact`); the feet keep the ice, the shapes the
+    robot. A ``held`` stone's shapes keep the other stones' shapes (it is part of the robot
+    until :func:`release_stone_geometry`)."""
     from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 
-    sides = GeometrySet([s.side_geometry for s in stones])
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(ice), sides)
+    shapes = GeometrySet([g for s in stones for g in s.shape_geometries])
+    free = [s for s in stones if s is not held]
+    others = GeometrySet([g for s in free for g in _geometries(s)])
+    declaration = CollisionFilterDeclaration().ExcludeBetween(GeometrySet(ice), shapes)
+    declaration.ExcludeWithin(others)
+    if held is not None:
+        declaration.ExcludeBetween(GeometrySet(list(held.foot_geometries)), others)
+        declaration.ExcludeWithin(GeometrySet(list(_geometries(held))))
+    scene_graph.collision_filter_manager().Apply(declaration)
+
+
+def release_stone_geometry(scene_graph, scene_graph_context, stones, held: StoneBody) -> None:
+    """In ``scene_graph_context``, exclude the ``held`` stone's geometries from the other
+    stones' too (after the release its stone-stone contact is the stones' scene's)."""
+    from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+
+    others = GeometrySet([g for s in stones if s is not held for g in _geometries(s)])
+    scene_graph.collision_filter_manager(scene_graph_context).Apply(
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(list(_geometries(held))), others)
     )
+
+
+def _geometries(stone: StoneBody) -> list:
+    return list(stone.shape_geometries + stone.foot_geometries)

@@ -30,7 +30,7 @@ from sim.drake.execute import (
     TrackingErrors,
     execute,
 )
-from sim.drake.glide import GlideResult, glide
+from sim.drake.glide import GlideResult
 from sim.drake.scene import DEFAULT_CONTACT, ContactParams
 from sim.multistone import SimulationResult, simulate
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
@@ -199,14 +199,7 @@ def validate(
         control=control,
         meshes=meshes,
     )
-    rest = glide(
-        run.stone_poses,
-        run.stone_velocities,
-        t_start_s=run.handoff_time_s,
-        sheet=sheet,
-        stone=stone,
-        contact=contact,
-    )
+    rest = run.stones.run_to_rest()
     rel = run.release
     model = analytic_finals((rel.x_m, rel.y_m), rel.velocity, layout, sheet, stone)
     gaps, planned_gaps = (
