@@ -1,13 +1,24 @@
-"""``curlbot validate``: run a plan file in the Drake contact simulation and compare."""
+"""``curlbot validate``: run a plan file in the Drake contact simulation, compare and judge.
+
+The result carries Drake's verdict (:class:`sim.drake.validate.Verdict`): ``"pass"`` or
+``"fail"`` with the failed checks as reasons, each with its value and bound. Exit status:
+0 for a pass, :data:`EXIT_FAIL` (3) for a failed verdict, 2 for bad input (the CLI's rule for
+curlbot's errors).
+"""
 
 from __future__ import annotations
 
 import argparse
 import pathlib
+from dataclasses import dataclass
+from typing import Any
 
 from planning.commands._args import add_force, add_stones, check_stones
 from planning.commands._progress import progress
 from planning.outputs import Outputs
+
+EXIT_FAIL = 3
+"""Exit status of ``curlbot validate`` when Drake's verdict is a fail (2 is bad input)."""
 
 NAME = "validate"
 HELP = "run a plan file in Drake (push, release, glide, collisions) and compare with the model"
@@ -44,12 +55,42 @@ def _parameters(meta: dict) -> dict:
     return out
 
 
-def run(args: argparse.Namespace) -> dict:
+@dataclass(frozen=True)
+class ValidateResult:
+    """``curlbot validate``'s result: the report's JSON object and the exit status.
+
+    Attributes:
+        report: :meth:`sim.drake.validate.ValidationReport.as_dict`, with ``html`` if a replay
+            was written.
+    """
+
+    report: dict[str, Any]
+
+    @property
+    def passed(self) -> bool:
+        """True if Drake's verdict is a pass."""
+        return self.report["verdict"] == "pass"
+
+    @property
+    def exit_status(self) -> int:
+        """0 for a pass, :data:`EXIT_FAIL` for a fail."""
+        return 0 if self.passed else EXIT_FAIL
+
+    def as_json(self) -> dict[str, Any]:
+        """The report as one JSON object (``verdict`` and ``reasons`` first)."""
+        return self.report
+
+    def as_text(self) -> str:
+        """The verdict, its reasons, the release errors and the rest positions."""
+        return format_text(self.report)
+
+
+def run(args: argparse.Namespace) -> ValidateResult:
     """Run ``PLAN_FILE`` in Drake among the ``--stone`` layout (:func:`validate_and_write`).
 
     Returns:
-        The validation report (:meth:`ValidationReport.as_dict`) and, with ``--html``, ``html``
-        (the replay's path).
+        The validation report with its verdict; its exit status is :data:`EXIT_FAIL` for a
+        failed verdict.
 
     Raises:
         UsageError: A ``--stone`` is off the sheet or overlaps another.
@@ -63,13 +104,18 @@ def run(args: argparse.Namespace) -> dict:
         stones = [(s.x, s.y) for s in args.stone]
         result = validate_and_write(args.plan_file, stones, outputs, html)
         outputs.commit()
-    return result
+    return ValidateResult(result)
 
 
 def validate_and_write(
     plan_file, stones, outputs: Outputs, html: pathlib.Path | None = None
 ) -> dict:
-    """Run the plan file in Drake among ``stones``; stage the claimed replay ``html``."""
+    """Run the plan file in Drake among ``stones``; stage the claimed replay ``html``.
+
+    Returns:
+        :meth:`sim.drake.validate.ValidationReport.as_dict` (``verdict``, ``reasons``,
+        ``checks``, the release errors and the rest positions) and, with ``html``, its path.
+    """
     from planning.plan_file import load_plan_file
     from sim.drake.validate import validate
 
@@ -84,10 +130,8 @@ def validate_and_write(
     progress("validate", f"simulated {report.sim_time_s:.1f} s in {report.wall_time_s:.1f} s")
     out = report.as_dict()
     if html is not None:
-        from sim.drake.replay import write_replay_html
-
         progress("validate", f"writing Drake's replay {html}")
-        write_replay_html(report, outputs.stage(html), **parameters)
+        report.write_replay_html(outputs.stage(html))
         out["html"] = str(html)
     return out
 
@@ -96,11 +140,22 @@ def _xy(points) -> str:
     return ", ".join(f"({x:.4f}, {y:.4f})" for x, y in points)
 
 
+def _reason(check: dict) -> str:
+    skip = {"name", "value", "bound", "unit", "passed"}
+    extra = ", ".join(f"{k} {v}" for k, v in check.items() if k not in skip)
+    where = f" ({extra})" if extra else ""
+    return f"  {check['name']}{where}: {check['value']:.4g} {check['unit']} > {check['bound']:.4g}"
+
+
 def format_text(result: dict) -> str:
-    """The release errors, the rest positions in Drake and in the model, the largest gap [m]
-    between them and the peak traction, from :func:`run`'s ``result``."""
+    """The verdict and its reasons, the release errors, the rest positions in Drake and in the
+    model, the largest gap [m] between them and the peak traction, from a report's dict."""
     release = result["release"]
-    lines = [
+    verdict = result["verdict"]
+    lines = [f"verdict: {verdict}"]
+    if verdict != "pass":
+        lines += [_reason(c) for c in result["reasons"]]
+    lines += [
         f"release: speed error {100.0 * release['speed_rel_error']:+.4f} %, "
         f"heading error {release['heading_error_rad']:+.2e} rad, "
         f"position error {release['position_error_m']:.2e} m",

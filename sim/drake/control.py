@@ -11,7 +11,8 @@ Base control (skid steer, one zero-order-hold command per plant step):
   are estimated from the robot's centre of mass c in the base frame (height h) and the planned
   acceleration a: a rigid chassis on four equal contact springs at (+-l/2, +-w/2) carries
   N_i = M g / 4 (1 + x_i (c_x - a h / g) / (l/2)^2 + y_i c_y / (w/2)^2). Each |F_i| is clipped to
-  ``traction_margin`` mu N_i (the controller knows its traction limit F_m_h = mu M g).
+  ``traction_margin`` mu N_i (the controller knows its traction limit F_m_h = mu M g). M is the
+  robot with the held stone until the release, the robot alone after it.
 * Motor torque r F_i + I_w a_d / r (the wheel's own spin-up), clipped by the motor limit in the
   plant.
 
@@ -42,7 +43,8 @@ class ControlParams:
         base_kp_1_s2, base_kd_1_s: Longitudinal position [1/s^2] and velocity [1/s] gains.
         yaw_kp_1_s2, yaw_kd_1_s: Heading gains [1/s^2], [1/s].
         lateral_gain_rad_m: Heading correction per metre of cross-track error [rad/m].
-        traction_margin: Share of each wheel's estimated friction mu N_i the controller uses.
+        traction_margin: Share of each wheel's estimated friction mu N_i the controller uses
+            (1: all of it; the planner keeps its wheel forces 0.1 % below the traction limit).
         arm_kp_n_m_rad, arm_kd_n_m_s_rad: Joint PD gains [N m/rad], [N m s/rad].
         wheel_torque_limit_n_m: Motor torque limit of each wheel [N m].
         grip_stiffness_n_m, grip_damping_n_s_m: Horizontal stiffness [N/m] and damping
@@ -59,7 +61,7 @@ class ControlParams:
     yaw_kp_1_s2: float = 16.0
     yaw_kd_1_s: float = 8.0
     lateral_gain_rad_m: float = 2.0
-    traction_margin: float = 0.95
+    traction_margin: float = 1.0
     arm_kp_n_m_rad: float = 2000.0
     arm_kd_n_m_s_rad: float = 80.0
     wheel_torque_limit_n_m: float = 5.0
@@ -170,6 +172,11 @@ class BaseController:
         self.radius, self.wheel_inertia = wheel_radius_m, wheel_inertia_kg_m2
         self.friction_limit = friction_limit_n
 
+    def release(self, payload_kg: float) -> None:
+        """The hand let go of a payload of ``payload_kg`` [kg]: the wheels drive that much less
+        (as the planner's braking, which is sized for the robot alone)."""
+        self.mass -= payload_kg
+
     def load_shares(self, acceleration_m_s2: float) -> np.ndarray:
         """Estimated share N_i / sum N of each wheel's normal load at a forward acceleration."""
         cx = self.com[0] - acceleration_m_s2 * self.com[2] / GRAVITY
@@ -177,9 +184,12 @@ class BaseController:
         shares = 0.25 * (1.0 + x * cx / self.half_l**2 + y * self.com[1] / self.half_w**2)
         return np.maximum(shares, 0.0)
 
-    def torques(self, pose, velocity, ref_pose, ref_velocity, ref_acceleration) -> np.ndarray:
+    def torques(
+        self, pose, velocity, ref_pose, ref_velocity, ref_acceleration, loads_n=None
+    ) -> np.ndarray:
         """Wheel torques [N m] (4,) for the measured base ``pose`` (x, y, heading) and
-        ``velocity`` (vx, vy, yaw rate) in the sheet frame, against one reference sample."""
+        ``velocity`` (vx, vy, yaw rate) in the sheet frame, against one reference sample;
+        ``loads_n`` (4,), the wheels' measured normal loads [N], replace the estimate."""
         p = self.params
         psi = pose[2]
         c, s = math.cos(psi), math.sin(psi)
@@ -197,7 +207,10 @@ class BaseController:
             + p.yaw_kp_1_s2 * e_psi
             + p.yaw_kd_1_s * (ref_velocity[2] - velocity[2])
         )
-        shares = self.load_shares(a_ref)
+        if loads_n is None or not np.sum(loads_n) > 0.0:
+            shares = self.load_shares(a_ref)
+        else:
+            shares = np.maximum(np.asarray(loads_n, dtype=float), 0.0) / np.sum(loads_n)
         forces = shares * (force + self.side * moment / self.half_w)
         limit = p.traction_margin * self.friction_limit * shares
         forces = np.clip(forces, -limit, limit)

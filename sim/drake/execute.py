@@ -348,6 +348,9 @@ class _Coupled:
         self.speed_limit_s = self.rate_limit_s = 0.0
         self.peak_wheel_speed = self.peak_rate = self.peak_force = self.peak_ratio = 0.0
         self.peak_joint = 1
+        self.wheel_order = {j.child_body().index(): n for n, j in enumerate(robot.wheel_joints)}
+        self.loads: np.ndarray | None = None
+        self.measure_loads = True
         self.touches: dict[tuple[str, int], list] = {}
         self.clearance = math.inf
 
@@ -411,7 +414,7 @@ class _Coupled:
     def after_step(self, t: float, dt: float, phase: str, held: bool) -> None:
         """Measure the step that ended at ``t`` and pass its robot-stone impulses on."""
         results = self.contacts_port.Eval(self.ctx)
-        total, slid = 0.0, False
+        total, slid, loads = 0.0, False, np.zeros(4)
         for n in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(n)
             a, b = info.bodyA_index(), info.bodyB_index()
@@ -422,6 +425,7 @@ class _Coupled:
                     continue
                 nhat = info.point_pair().nhat_BA_W
                 fn = float(f @ nhat)
+                loads[self.wheel_order[a if a in self.wheels else b]] = abs(fn)
                 ft = float(np.linalg.norm(f - fn * nhat))
                 total += ft
                 if fn != 0.0:
@@ -433,6 +437,8 @@ class _Coupled:
             elif held and self.held_body in (a, b):  # the held stone strikes a stone
                 self._touch(a, b, f, info, t, dt, phase, held)
         self.peak_force = max(self.peak_force, total)
+        if self.measure_loads:
+            self.loads = loads
         if slid:
             self.slip_s[phase] += dt
 
@@ -669,7 +675,7 @@ def execute(
     ctx = plant.GetMyMutableContextFromRoot(root)
     _place(scene, ctx, trajectory, layout, spec, contact)
     base = _controller(scene, ctx, spec, stone, control)
-    brake = control.brake_fraction * spec.traction_limit_n / base.mass
+    brake = control.brake_fraction * spec.traction_limit_n / (base.mass - stone.mass_kg)
     plan = _schedule(trajectory, contact, control, brake, handoff_s)
     ref = base_reference(trajectory, t0 + plan.tau, brake)
     stones = StoneScene(
@@ -723,7 +729,9 @@ def _run(simulator, scene, ctx, coupled: _Coupled, base, plan: _Schedule, ref, t
     while True:
         q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
         pose, velocity = _base_state(q, v, base_q, base_v)
-        torques = base.torques(pose, velocity, ref.pose[k], ref.velocity[k], ref.acceleration[k])
+        torques = base.torques(
+            pose, velocity, ref.pose[k], ref.velocity[k], ref.acceleration[k], coupled.loads
+        )
         ports[0].FixValue(ctx, coupled.wheel_torques(torques, v, plan.dt))
         ports[1].FixValue(ctx, -plant.CalcGravityGeneralizedForces(ctx)[arm_v])
         ports[2].FixValue(ctx, np.concatenate([ref.arm_q[k], ref.arm_dq[k]]))
@@ -736,6 +744,7 @@ def _run(simulator, scene, ctx, coupled: _Coupled, base, plan: _Schedule, ref, t
         if k == plan.n_push:
             release = _release(scene.stones[0].body, ctx, t0 + plan.tau[k])
             _open_grip(scene, ctx)
+            base.release(float(scene.stones[0].body.default_mass()))
         if k > plan.n_push:
             coupled.clearance_after_release()
         stopped = math.hypot(velocity[0], velocity[1]) < _REST_SPEED_M_S

@@ -1,30 +1,36 @@
-"""Validate a throw in Drake: execute the robot's trajectory, glide the stones, compare.
+"""Validate a throw in Drake: execute the robot's trajectory, glide the stones, compare, judge.
 
-:func:`validate` runs the robot scene (:mod:`sim.drake.execute`) through the push, the release
-and the braking, hands the stones' states to the stones-only glide scene (:mod:`sim.drake.glide`)
-and compares
+:func:`validate` runs the robot scene and the stones' scene (:mod:`sim.drake.execute`) through
+the push, the release and the braking, runs the stones to rest (:mod:`sim.drake.glide`) and
+compares
 
 * Drake's release (speed, heading, position) with the trajectory's planned release;
 * the stones' rest positions in Drake with the exact analytic model
   (:func:`sim.multistone.simulate`) started from the release state Drake produced
   (``final_analytic``: the gap is Drake's contact physics alone) and from the planned release
   (``final_planned``: the gap adds the robot's execution error).
+
+The report carries a :class:`Verdict`: every check of :class:`VerdictBounds` with its value and
+bound, and "pass" only if all pass. A failed verdict is a result, not an error.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from robots._validate import non_negative
 from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import ReleaseState, Trajectory
 from sim.batch import as_points
 from sim.drake.control import DEFAULT_CONTROL, ControlParams
 from sim.drake.execute import (
+    PHASES,
     ExecutionResult,
     ReleaseMeasurement,
     TrackingErrors,
@@ -35,7 +41,141 @@ from sim.drake.scene import DEFAULT_CONTACT, ContactParams
 from sim.multistone import SimulationResult, simulate
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
-__all__ = ["ValidationReport", "validate", "analytic_finals"]
+__all__ = [
+    "Check",
+    "Verdict",
+    "VerdictBounds",
+    "DEFAULT_BOUNDS",
+    "ValidationReport",
+    "validate",
+    "analytic_finals",
+    "judge",
+]
+
+
+@dataclass(frozen=True)
+class VerdictBounds:
+    """The bounds of a passing throw.
+
+    Attributes:
+        release_speed_rel: Largest |Drake's release speed / planned - 1|.
+        release_heading_rad: Largest |heading error| at the release [rad].
+        release_position_m: Largest distance of Drake's release point from the plan's [m].
+        wheel_slip_s: Longest time [s] any wheel may slide, per phase (:data:`PHASES`): none
+            in the push (a slide there changes the throw), a transient of 0.1 s in the braking
+            and at rest (it moves the stopped base by millimetres; what it touches is the
+            contact check's).
+        wheel_speed_limit_s: Longest time [s] a wheel motor may be held at the speed limit.
+        joint_rate_ratio: Largest |q'| / limit of an arm joint.
+        base_tracking_m: Largest base position error to the release [m].
+        arm_tracking_rad: Largest arm joint error to the release [rad].
+        rest_gap_m: Largest distance [m] of a stone's rest position in Drake from the model's
+            (started from Drake's release).
+        robot_stone_impulse_n_s: Largest impulse [N s] a robot body may give a stone (0: any
+            contact fails).
+    """
+
+    release_speed_rel: float = 0.01
+    release_heading_rad: float = 0.005
+    release_position_m: float = 0.01
+    wheel_slip_s: tuple[float, float, float] = (0.0, 0.1, 0.1)
+    wheel_speed_limit_s: float = 0.0
+    joint_rate_ratio: float = 1.0
+    base_tracking_m: float = 0.01
+    arm_tracking_rad: float = 0.01
+    rest_gap_m: float = 0.05
+    robot_stone_impulse_n_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            if name != "wheel_slip_s":
+                object.__setattr__(self, name, non_negative(name, getattr(self, name)))
+        slip = tuple(non_negative("wheel_slip_s", float(b)) for b in self.wheel_slip_s)
+        if len(slip) != len(PHASES):
+            from robots.errors import InvalidParameter
+
+            raise InvalidParameter("wheel_slip_s", slip, f"{len(PHASES)} bounds, {PHASES}")
+        object.__setattr__(self, "wheel_slip_s", slip)
+
+
+DEFAULT_BOUNDS = VerdictBounds()
+"""The default bounds (the validation study's, ``docs/drake_validation.md``)."""
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of a verdict: ``value`` against ``bound`` (passes if ``value <= bound``).
+
+    Attributes:
+        name: The check (e.g. ``robot_stone_contact``, ``wheel_slip``, ``wheel_speed_limit``).
+        value: The measured value, in ``unit``.
+        bound: Its bound.
+        unit: The unit of both.
+        passed: ``value <= bound``.
+        details: What it concerns (a phase, a body and a stone, a joint, ...).
+    """
+
+    name: str
+    value: float
+    bound: float
+    unit: str
+    passed: bool
+    details: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The check as JSON types: name, value, bound, unit, passed and the details."""
+        return {
+            "name": self.name,
+            "value": self.value,
+            "bound": self.bound,
+            "unit": self.unit,
+            "passed": self.passed,
+            **self.details,
+        }
+
+    def as_text(self) -> str:
+        """One line: name, details, value and bound."""
+        extra = ", ".join(f"{k} {v}" for k, v in self.details.items())
+        where = f" ({extra})" if extra else ""
+        return f"{self.name}{where}: {self.value:.4g} {self.unit} (bound {self.bound:.4g})"
+
+
+def _check(name: str, value: float, bound: float, unit: str, **details) -> Check:
+    return Check(name, float(value), float(bound), unit, bool(value <= bound), details)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Pass or fail, with every check.
+
+    Attributes:
+        checks: Every check made.
+    """
+
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        """True if every check passed."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def reasons(self) -> tuple[Check, ...]:
+        """The checks that failed (the verdict's reasons)."""
+        return tuple(c for c in self.checks if not c.passed)
+
+    @property
+    def name(self) -> str:
+        """``"pass"`` or ``"fail"``."""
+        return "pass" if self.passed else "fail"
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"verdict": "pass" | "fail", "reasons": [...], "checks": [...]}``."""
+        return {
+            "verdict": self.name,
+            "reasons": [c.as_dict() for c in self.reasons],
+            "checks": [c.as_dict() for c in self.checks],
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,7 +206,9 @@ class ValidationReport:
         max_tilt_rad: Largest tilt of a stone in the glide [rad].
         sim_time_s: Simulated time, push to rest [s].
         wall_time_s: Wall-clock time of both Drake scenes [s].
+        verdict: Pass or fail, with every check (:func:`judge`).
         execution, glide: The two scenes' full results (logs for replays).
+        spec, sheet, stone: The parameters the throw was validated with.
     """
 
     release_planned: ReleaseState
@@ -92,8 +234,32 @@ class ValidationReport:
     max_tilt_rad: float
     sim_time_s: float
     wall_time_s: float
+    verdict: Verdict
     execution: ExecutionResult = field(repr=False)
     glide: GlideResult = field(repr=False)
+    spec: RobotSpec = field(default=PAPER_ROBOT, repr=False)
+    sheet: Sheet = field(default=PAPER_SHEET, repr=False)
+    stone: Stone = field(default=PAPER_STONE, repr=False)
+
+    @property
+    def rest_gaps_m(self) -> np.ndarray:
+        """(K,) each stone's distance [m] between its rest in Drake and in the model from
+        Drake's release (for a stone out of play: where each says it left play)."""
+        return _gaps(self.final_drake, self.final_analytic)
+
+    def write_replay_html(self, path: str | os.PathLike, frames_per_second: float = 30.0) -> str:
+        """Write Drake's meshcat replay of this throw (push, release, braking, glide) to
+        ``path`` as one standalone HTML page; returns the path (:mod:`sim.drake.replay`)."""
+        from sim.drake.replay import write_replay_html
+
+        return write_replay_html(
+            self,
+            path,
+            spec=self.spec,
+            sheet=self.sheet,
+            stone=self.stone,
+            frames_per_second=frames_per_second,
+        )
 
     @property
     def real_time_factor(self) -> float:
@@ -101,9 +267,12 @@ class ValidationReport:
         return self.sim_time_s / self.wall_time_s
 
     def as_dict(self) -> dict[str, Any]:
-        """The report as JSON types (the ``curlbot validate --json`` object)."""
+        """The report as JSON types (the ``curlbot validate --json`` object): the verdict and
+        its reasons first, then the figures."""
         d = self.release_drake
+        run = self.execution
         return {
+            **self.verdict.as_dict(),
             "release": {
                 "speed_rel_error": self.speed_rel_error,
                 "heading_error_rad": self.heading_error_rad,
@@ -132,6 +301,15 @@ class ValidationReport:
             "final_min_gap_m": self.final_min_gap_m
             if math.isfinite(self.final_min_gap_m)
             else None,
+            "limits": {
+                **run.limits._asdict(),
+                "wheel_slip_s": dict(run.limits.wheel_slip_s),
+            },
+            "robot_stone_contacts": [c._asdict() for c in run.contacts],
+            "min_robot_stone_clearance_m": run.min_clearance_m
+            if math.isfinite(run.min_clearance_m)
+            else None,
+            "rest_gaps_m": self.rest_gaps_m.tolist(),
             "sim_time_s": self.sim_time_s,
             "wall_time_s": self.wall_time_s,
             "real_time_factor": self.real_time_factor,
@@ -154,6 +332,112 @@ def _gaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.hypot(*(np.asarray(a) - np.asarray(b)).T)
 
 
+def _release_checks(planned: ReleaseState, rel: ReleaseMeasurement, bounds: VerdictBounds):
+    speed = rel.speed_m_s / planned.speed_m_s - 1.0 if planned.speed_m_s > 0 else 0.0
+    heading = math.remainder(rel.heading_rad - planned.heading_rad, 2.0 * math.pi)
+    position = math.hypot(rel.x_m - planned.x_m, rel.y_m - planned.y_m)
+    return [
+        _check("release_speed", abs(speed), bounds.release_speed_rel, "relative"),
+        _check("release_heading", abs(heading), bounds.release_heading_rad, "rad"),
+        _check("release_position", position, bounds.release_position_m, "m"),
+    ]
+
+
+def _robot_checks(run: ExecutionResult, bounds: VerdictBounds) -> list[Check]:
+    limits = run.limits
+    checks = [
+        _check("wheel_slip", limits.wheel_slip_s[phase], bound, "s", phase=phase)
+        for phase, bound in zip(PHASES, bounds.wheel_slip_s, strict=True)
+    ]
+    checks.append(
+        _check(
+            "wheel_speed_limit",
+            limits.wheel_speed_limit_s,
+            bounds.wheel_speed_limit_s,
+            "s",
+            peak_wheel_speed_m_s=limits.peak_wheel_speed_m_s,
+            limit_m_s=limits.wheel_speed_limit_m_s,
+        )
+    )
+    checks.append(
+        _check(
+            "joint_rate_limit",
+            limits.peak_joint_rate_ratio,
+            bounds.joint_rate_ratio,
+            "of the limit",
+            joint=limits.peak_joint,
+            time_beyond_s=limits.joint_rate_limit_s,
+        )
+    )
+    checks.append(
+        _check("base_tracking", run.tracking.base_position_m, bounds.base_tracking_m, "m")
+    )
+    checks.append(
+        _check("arm_tracking", run.tracking.arm_joint_rad, bounds.arm_tracking_rad, "rad")
+    )
+    if not run.contacts:
+        checks.append(_check("robot_stone_contact", 0.0, bounds.robot_stone_impulse_n_s, "N s"))
+    for c in run.contacts:
+        checks.append(
+            _check(
+                "robot_stone_contact",
+                c.impulse_n_s,
+                bounds.robot_stone_impulse_n_s,
+                "N s",
+                body=c.body,
+                stone=c.stone,
+                phase=c.phase,
+                time_s=c.first_time_s,
+                after_release=c.after_release,
+                peak_force_n=c.peak_force_n,
+            )
+        )
+    return checks
+
+
+def _stone_checks(drake: GlideResult, model: SimulationResult, bounds: VerdictBounds):
+    gaps = _gaps(drake.final_xy, model.final_xy)
+    checks = []
+    for i, (gap, in_drake, in_model) in enumerate(
+        zip(gaps, drake.in_play, np.asarray(model.in_play), strict=True)
+    ):
+        checks.append(_check("rest_gap", gap, bounds.rest_gap_m, "m", stone=i))
+        checks.append(
+            Check(
+                "in_play",
+                float(bool(in_drake)),
+                float(bool(in_model)),
+                "flag",
+                bool(in_drake) == bool(in_model),
+                {"stone": i, "drake": bool(in_drake), "model": bool(in_model)},
+            )
+        )
+    return checks
+
+
+def judge(
+    planned: ReleaseState,
+    run: ExecutionResult,
+    drake: GlideResult,
+    model: SimulationResult,
+    bounds: VerdictBounds = DEFAULT_BOUNDS,
+) -> Verdict:
+    """The verdict on a run: the release against the plan, the robot against its limits and
+    the stones, each stone's rest and in-play flag against the model from Drake's release.
+
+    Args:
+        planned: The planned release.
+        run: The execution (release, tracking, limits, contacts).
+        drake: The stones' run to rest.
+        model: The analytic model from Drake's release.
+        bounds: The bounds.
+    """
+    checks = _release_checks(planned, run.release, bounds)
+    checks += _robot_checks(run, bounds)
+    checks += _stone_checks(drake, model, bounds)
+    return Verdict(tuple(checks))
+
+
 def validate(
     trajectory: Trajectory,
     stones=(),
@@ -164,8 +448,10 @@ def validate(
     contact: ContactParams = DEFAULT_CONTACT,
     control: ControlParams = DEFAULT_CONTROL,
     meshes: bool = False,
+    bounds: VerdictBounds = DEFAULT_BOUNDS,
+    handoff_s: float | None = None,
 ) -> ValidationReport:
-    """Execute ``trajectory`` in Drake among resting ``stones`` and compare with the models.
+    """Execute ``trajectory`` in Drake among resting ``stones``, compare with the models, judge.
 
     Args:
         trajectory: The robot's trajectory with the planned release (``robots.trajectory``).
@@ -176,6 +462,8 @@ def validate(
         contact: Drake contact parameters.
         control: Executor gains and limits.
         meshes: Load the arm's visual meshes (for a replay).
+        bounds: The verdict's bounds.
+        handoff_s: When the robot scene ends (see :func:`sim.drake.execute.execute`).
 
     Raises:
         InvalidParameter: see :func:`sim.drake.execute.execute`; OverlappingStones or
@@ -198,6 +486,7 @@ def validate(
         contact=contact,
         control=control,
         meshes=meshes,
+        handoff_s=handoff_s,
     )
     rest = run.stones.run_to_rest()
     rel = run.release
@@ -230,6 +519,10 @@ def validate(
         max_tilt_rad=rest.max_tilt_rad,
         sim_time_s=rest.rest_time_s - float(trajectory.t[0]),
         wall_time_s=time.perf_counter() - wall,
+        verdict=judge(planned, run, rest, model, bounds),
         execution=run,
         glide=rest,
+        spec=spec,
+        sheet=sheet,
+        stone=stone,
     )
