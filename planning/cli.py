@@ -70,21 +70,6 @@ def _load_commands() -> dict[str, Any]:
     return modules
 
 
-class _LegacyResult:
-    """A command result still given as a dict and its ``format_text``."""
-
-    exit_status = 0
-
-    def __init__(self, result: dict[str, Any], format_text: Any) -> None:
-        self._result, self._format_text = result, format_text
-
-    def as_json(self) -> dict[str, Any]:
-        return self._result
-
-    def as_text(self) -> str:
-        return str(self._format_text(self._result))
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``curlbot`` with every available sub-command."""
     parser = _ArgumentParser(prog="curlbot", description="Plan, simulate and check curling throws.")
@@ -115,8 +100,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with quiet(args.quiet):
             result = module.run(args)
-            if isinstance(result, dict):  # validate's result is a dict until its verdict lands
-                result = _LegacyResult(result, module.format_text)
             payload = json_safe(result.as_json()) if args.json else None
             text = None if args.json else result.as_text()
     except CurlbotError as e:
