@@ -5,9 +5,13 @@ validates each in Drake (timed: building both scenes, the push, the release, the
 the glide to rest), and prints the wall time per draw, its split between the robot scene and the
 glide scene, and the real-time factor (simulated time / wall time).
 
-``python benchmarks/bench_drake.py study`` runs the study of ``docs/drake_validation.md``: 10
-draws and 10 hits among one to three stones in the house, each planned and validated, and prints
-one Markdown table row per shot and a summary.
+``python benchmarks/bench_drake.py study [PART ...]`` runs the study of
+``docs/drake_validation.md`` and prints Markdown tables and summaries. Parts: ``classic`` (10
+draws and 10 hits among one to three stones in the house), ``hard`` (double takeouts, raises, a
+cluster of 4, thin hits, fast takeouts through 8 stones, shots at the robot's top speed, stones
+near the release), ``random`` (50 random layouts of 6 stones with random throws, seeded: the gap
+distribution and the verdicts) and ``stiffness`` (the random set again at stone-stone stiffness
+1e7, 1e8, 1e9 and 1e10 N/m: the convergence of the gaps). Plans are made once per shot.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import numpy as np
 
 from planning.plan import plan_throw
 from robots.errors import CurlbotError
+from sim.drake.scene import DEFAULT_CONTACT, ContactParams
 from sim.drake.validate import ValidationReport, validate
 from sim.inverse import aim_draw
 from sim.multistone import simulate_throw
@@ -114,8 +119,8 @@ def study_shots(seed: int = 7):
     return shots
 
 
-def study() -> None:
-    """Print the study table (Markdown) and its summary."""
+def classic() -> None:
+    """Print the classic study's table (Markdown) and its summary."""
     print(
         "| # | shot | stones | U0 [m/s] | speed err [%] | heading err [rad] | "
         "Drake-model (Drake release) [mm] | Drake-model (planned release) [mm] | "
@@ -154,8 +159,149 @@ def study() -> None:
         )
 
 
+def _aimed(target, offset: float, speed: float, y0: float = 0.0) -> Throw:
+    """A throw from the throw line at ``y0`` towards ``target`` + ``offset`` across."""
+    heading = math.atan2(target[1] + offset - y0, target[0] - PAPER_SHEET.throw_line_m)
+    return Throw(PAPER_SHEET.throw_line_m, y0, speed, heading)
+
+
+def hard_shots():
+    """The hard cases: (name, throw, layout)."""
+    r = PAPER_STONE.radius_m
+    eight = [(8.2, 0.3), (8.6, -0.25), (9.0, 0.05), (9.3, 0.45), (9.5, -0.4), (9.7, 0.1),
+             (9.9, -0.05), (8.9, -0.55)]  # fmt: skip
+    cluster = [(9.4, 0.0), (9.4 + 2 * r, 0.0), (9.4 + r, r * math.sqrt(3)),
+               (9.4 + r, -r * math.sqrt(3))]  # fmt: skip
+    return [
+        ("double takeout", _aimed((9.2, 0.1), -0.06, 2.2), [(9.2, 0.1), (9.6, -0.2)]),
+        ("double takeout, wide", _aimed((9.0, -0.3), 0.08, 2.4), [(9.0, -0.3), (9.5, 0.3)]),
+        ("raise", _aimed((8.0, 0.0), 0.0, 1.25), [(8.0, 0.0), (9.6, 0.4)]),
+        ("raise, angled", _aimed((8.2, 0.1), 0.05, 1.3), [(8.2, 0.1), (9.2, -0.3)]),
+        ("cluster of 4", _aimed(cluster[0], 0.03, 1.6), cluster),
+        ("cluster of 4, takeout", _aimed(cluster[0], -0.02, 2.5), cluster),
+        ("thin hit", _aimed((9.0, 0.0), 0.19, 1.4), [(9.0, 0.0)]),
+        ("thin hit, fast", _aimed((8.8, 0.2), -0.185, 2.3), [(8.8, 0.2), (9.5, -0.2)]),
+        ("takeout through 8", _aimed((9.0, 0.05), 0.0, 2.5), eight),
+        ("takeout through 8, off", _aimed((9.3, 0.45), -0.05, 2.6), eight),
+        ("top speed, empty", Throw(3.3, 0.0, 2.68, 0.0), []),
+        ("top speed, takeout", _aimed((9.4, 0.05), 0.0, 2.65), [(9.4, 0.05), (9.0, 0.5)]),
+        ("stone near the release, aside", _aimed((9.4, 0.0), 0.0, 0.95), [(3.7, 0.32)]),
+        ("stone just beyond the release", _aimed((9.4, 0.0), 0.0, 0.95), [(3.55, 0.0)]),
+        ("stone in a wheel's path", aim_draw(9.4, 0.1, 0.0), [(3.5, 0.215)]),
+    ]
+
+
+def random_shots(count: int = 50, seed: int = 11):
+    """``count`` random layouts of 6 stones in the house and in front of it (>= 5 mm apart
+    edge to edge), each with a random throw at 1.0-2.6 m/s from y0 in [-0.3, 0.3] aimed at one
+    of the stones with an offset of up to +-0.2 m: (name, throw, layout)."""
+    rng = np.random.default_rng(seed)
+    r = PAPER_STONE.radius_m
+    shots: list[tuple[str, Throw, list[tuple[float, float]]]] = []
+    while len(shots) < count:
+        stones: list[tuple[float, float]] = []
+        while len(stones) < 6:
+            p = (float(rng.uniform(7.5, 10.0 - 1.5 * r)), float(rng.uniform(-0.7, 0.7)))
+            if all(math.dist(p, q) > 2 * r + 0.005 for q in stones):
+                stones.append(p)
+        target = stones[int(rng.integers(6))]
+        throw = _aimed(
+            target,
+            float(rng.uniform(-0.2, 0.2)),
+            float(rng.uniform(1.0, 2.6)),
+            float(rng.uniform(-0.3, 0.3)),
+        )
+        shots.append((f"random {len(shots) + 1}", throw, stones))
+    return shots
+
+
+def _plans(shots):
+    """The shots the planner can plan, with their trajectories; the others counted."""
+    planned, refused = [], []
+    for name, throw, layout in shots:
+        try:
+            planned.append((name, throw, layout, plan_throw(throw).trajectory))
+        except CurlbotError as e:
+            refused.append((name, str(e)))
+    return planned, refused
+
+
+def _row(k, name, throw, layout, report: ValidationReport, wall: float) -> str:
+    gaps = report.rest_gaps_m
+    agree = int(np.sum(report.in_play_drake == report.in_play_analytic))
+    reasons = sorted({c.name for c in report.verdict.reasons})
+    return (
+        f"| {k} | {name} | {len(layout)} | {throw.speed:.2f} | {100 * report.speed_rel_error:+.3f}"
+        f" | {1e3 * float(np.median(gaps)):.2f} | {1e3 * float(gaps.max()):.2f} | "
+        f"{report.collisions_drake}/{report.collisions_analytic} | {agree}/{len(gaps)} | "
+        f"{report.verdict.name} | {', '.join(reasons) or '-'} | {wall:.1f} |"
+    )
+
+
+_HEADER = (
+    "| # | shot | stones | U0 [m/s] | speed err [%] | median gap [mm] | max gap [mm] | "
+    "impacts D/M | in play agree | verdict | reasons | wall [s] |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def _study(shots, contact: ContactParams = DEFAULT_CONTACT, rows: bool = True):
+    """Validate every planned shot; print a row each (optional); return the reports."""
+    planned, refused = _plans(shots)
+    if rows:
+        print(_HEADER)
+    reports = []
+    for k, (name, throw, layout, trajectory) in enumerate(planned, start=1):
+        start = time.perf_counter()
+        report = validate(trajectory, layout, contact=contact)
+        wall = time.perf_counter() - start
+        reports.append(report)
+        if rows:
+            print(_row(k, name, throw, layout, report, wall), flush=True)
+    for name, why in refused:
+        print(f"not planned: {name}: {why}")
+    return reports
+
+
+def _summary(label: str, reports) -> None:
+    gaps = np.concatenate([r.rest_gaps_m for r in reports])
+    agree = np.concatenate([r.in_play_drake == r.in_play_analytic for r in reports])
+    verdicts = [r.verdict for r in reports]
+    failed: dict[str, int] = {}
+    for v in verdicts:
+        for name in {c.name for c in v.reasons}:
+            failed[name] = failed.get(name, 0) + 1
+    print(
+        f"{label}: {len(reports)} throws, {gaps.size} stones; rest gap median "
+        f"{1e3 * np.median(gaps):.2f} mm, 90th {1e3 * np.percentile(gaps, 90):.2f} mm, 95th "
+        f"{1e3 * np.percentile(gaps, 95):.2f} mm, max {1e3 * gaps.max():.2f} mm; in-play flags "
+        f"agree {int(agree.sum())}/{agree.size} ({100 * agree.mean():.1f} %); verdicts "
+        f"{sum(v.passed for v in verdicts)} pass / {sum(not v.passed for v in verdicts)} fail "
+        f"(reasons: {dict(sorted(failed.items()))})",
+        flush=True,
+    )
+
+
+def study(parts) -> None:
+    """Run the named parts of the study (see the module docstring)."""
+    for part in parts:
+        print(f"## {part}", flush=True)
+        if part == "classic":
+            classic()
+        elif part == "hard":
+            _summary("hard", _study(hard_shots()))
+        elif part == "random":
+            _summary("random", _study(random_shots()))
+        elif part == "stiffness":
+            for k in (1e7, 1e8, 1e9, 1e10):
+                contact = ContactParams(stone_stiffness_n_m=k)
+                _summary(f"k = {k:.0e} N/m", _study(random_shots(), contact, rows=False))
+        else:
+            raise SystemExit(f"unknown part {part!r}: classic, hard, random or stiffness")
+
+
 if __name__ == "__main__":
-    if sys.argv[1:] == ["study"]:
-        study()
+    if sys.argv[1:2] == ["study"]:
+        study(sys.argv[2:] or ["classic", "hard", "random", "stiffness"])
     else:
         main()

@@ -1,9 +1,10 @@
 """Stones in Drake's glide scene against the exact analytic model: friction, impacts, out of play.
 
-Tolerances: Drake resolves an impact over ~1.4 ms with 0.3-0.5 mm of overlap (the contact
-stiffness 1e7 N/m), during which the stones keep moving, so rest positions after an impact
-differ from the instantaneous-impulse model by millimetres; without impacts the only errors are
-the rest-speed cut-off (<= 7e-6 m) and the integrator's accuracy.
+Tolerances: Drake resolves an impact over ~0.14 ms with ~0.04 mm of overlap at 1 m/s (the
+default contact stiffness 1e9 N/m), during which the stones keep moving, so rest positions
+after an impact differ from the instantaneous-impulse model by up to a millimetre, shrinking as
+k^-1/2; without impacts the only errors are the rest-speed cut-off (<= 7e-6 m) and the
+integrator's accuracy.
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ import pytest
 
 from robots.errors import SimulationFailed
 from sim.drake.glide import glide, planar_states
-from sim.drake.scene import DEFAULT_CONTACT
+from sim.drake.scene import DEFAULT_CONTACT, ContactParams
 from sim.multistone import simulate
-from sim.params import GRAVITY, PAPER_STONE
+from sim.params import GRAVITY, PAPER_STONE, Stone
 
 REST_Z = (
     -PAPER_STONE.mass_kg
@@ -27,10 +28,11 @@ REST_Z = (
 A = PAPER_STONE.deceleration_m_s2
 
 
-def run(positions, velocities):
+def run(positions, velocities, stone=PAPER_STONE, contact=DEFAULT_CONTACT):
     """Drake's glide and the analytic model of the same initial state."""
     poses, twists = planar_states(positions, velocities, REST_Z)
-    return glide(poses, twists), simulate(positions, velocities)
+    drake = glide(poses, twists, stone=stone, contact=contact)
+    return drake, simulate(positions, velocities, stone=stone)
 
 
 def test_sliding_stone_decelerates_at_friction_over_mass():
@@ -99,3 +101,34 @@ def test_time_limit_raises_simulation_failed():
     with pytest.raises(SimulationFailed, match="time_limit") as info:
         glide(poses, twists, max_time_s=0.5)
     assert info.value.check == "time_limit"
+
+
+@pytest.mark.parametrize("speed", [0.5, 1.0, 2.5])
+def test_restitution_of_the_stone_reaches_drake(speed):
+    """With Stone.restitution = 0.9 a head-on impact leaves the struck stone at (1 + e) / 2 and
+    the striker at (1 - e) / 2 of the contact speed, at any speed (the bilinear law, not a
+    Hunt & Crossley one): their rest points are within 1 mm of the model's (e = 1 would put
+    the struck stone 282 mm further at 0.9 m/s)."""
+    stone = Stone(PAPER_STONE.radius_m, PAPER_STONE.mass_kg, PAPER_STONE.friction_force_n, 0.9)
+    drake, model = run([[3.3, 0.0], [5.0, 0.0]], [[speed, 0.0], [0.0, 0.0]], stone=stone)
+    assert drake.collisions == model.collisions == 1
+    assert np.all(np.hypot(*(drake.final_xy - model.final_xy).T) < 1e-3)
+
+
+def test_rest_positions_converge_as_the_contact_stiffens():
+    """The three-stone shot's largest rest gap to the model falls as the stone-stone stiffness
+    rises (the stones move less during a shorter impact; ~k^-1/2, measured 9.1 / 2.9 / 0.9 mm
+    at 1e7 / 1e8 / 1e9 N/m): each hundredfold stiffening divides it by more than 5, and the
+    default (1e9 N/m) is within 2 mm."""
+    layout = [[8.9, 0.02], [9.25, 0.12], [9.3, -0.2]]
+    velocity = [1.25 * math.cos(0.0035), 1.25 * math.sin(0.0035)]
+    gaps = []
+    for k in (1e7, 1e9):
+        drake, model = run(
+            [[3.3, 0.0], *layout],
+            [velocity, [0, 0], [0, 0], [0, 0]],
+            contact=ContactParams(stone_stiffness_n_m=k),
+        )
+        gaps.append(float(np.max(np.hypot(*(drake.final_xy - model.final_xy).T))))
+    assert gaps[1] < gaps[0] / 5.0
+    assert gaps[1] < 2e-3

@@ -59,7 +59,9 @@ def test_contact_params_name_the_bad_field():
 
 
 def test_arm_description_is_readable_by_drake():
-    """The arm's URDF for Drake has no .dae, no collision, no transmission, unique materials."""
+    """The arm's URDF for Drake has no .dae, no transmission, unique materials; its collision
+    meshes come out of the text as converted .obj files, one per link that has one (eleven:
+    base, six links, two fingers and their tips), with the joints' effort and rate limits."""
     files = robot_descriptions(meshes=True)
     assert files.arm_meshes, "the assimp command of cmeel-assimp (a dependency of pin) is missing"
     root = ET.fromstring(files.arm_urdf)
@@ -68,6 +70,10 @@ def test_arm_description_is_readable_by_drake():
     assert ".dae" not in files.arm_urdf
     assert root.find(".//collision") is None and root.find("transmission") is None
     assert files.arm_effort_limits_n_m["j2s6s200_joint_2"] == 80.0
+    assert len(files.arm_collision_meshes) == 11
+    assert all(Path(p).suffix == ".obj" for ps in files.arm_collision_meshes.values() for p in ps)
+    assert files.arm_velocity_limits_rad_s["j2s6s200_joint_4"] == pytest.approx(0.837758040957)
+    assert files.chassis_boxes == (("scout_base_link", (0.56, 0.27, 0.135), (0.0, 0.0, 0.1725)),)
 
 
 def test_converted_meshes_match_pinocchio_loader():
@@ -137,3 +143,37 @@ def test_wheel_friction_gives_the_traction_limit(drake_robot):
     assert robot.wheel_friction * robot.mass_kg * GRAVITY == pytest.approx(
         PAPER_ROBOT.traction_limit_n, rel=1e-12
     )
+
+
+def test_stone_shape_is_its_cylinder_and_it_touches_the_robot():
+    """A stone's collision geometry is a cylinder of its radius and height (not a sphere of
+    its radius, which reached 0.14 m and the chassis floor at 0.105 m), with its cap and
+    handle; the robot's chassis and every arm link have collision shapes. At the grasp the
+    hand is clear of the held stone (closest 3.4 cm measured: the grip is a force element)."""
+    from pydrake.geometry import Cylinder
+
+    from planning.plan import plan_throw
+    from sim.drake.execute import _place
+    from sim.drake.robot import build_robot_scene
+    from sim.drake.scene import DEFAULT_CONTACT, STONE_HEIGHT_M
+    from sim.inverse import aim_draw
+
+    scene = build_robot_scene(1, 2e-3)
+    root = scene.diagram.CreateDefaultContext()
+    ctx = scene.plant.GetMyMutableContextFromRoot(root)
+    _place(scene, ctx, plan_throw(aim_draw(9.4, 0.0, 0.0)).trajectory, [], PAPER_ROBOT,
+           DEFAULT_CONTACT)  # fmt: skip
+    query = scene.scene_graph.get_query_output_port().Eval(
+        scene.scene_graph.GetMyContextFromRoot(root)
+    )
+    inspector = query.inspector()
+    granite = inspector.GetShape(scene.stones[0].shape_geometries[0])
+    assert isinstance(granite, Cylinder)
+    assert (granite.radius(), granite.length()) == (PAPER_STONE.radius_m, STONE_HEIGHT_M)
+    assert len(scene.robot.arm_geometries) == 11
+    closest = min(
+        query.ComputeSignedDistancePairClosestPoints(g, h).distance
+        for g in scene.stones[0].shape_geometries
+        for h in scene.robot.arm_geometries
+    )
+    assert closest > 0.01
