@@ -88,7 +88,7 @@ def study_shots(seed: int = 7):
     """10 draws (no impact in the model) and 10 hits (at least one impact), each among one to
     three stones in the house, with the planner's plan: (kind, throw, layout, trajectory)."""
     rng = np.random.default_rng(seed)
-    shots = []
+    shots: list[tuple[str, Throw, list[tuple[float, float]], object]] = []
     kinds = {"draw": 0, "hit": 0}
     while min(kinds.values()) < 10:
         layout = _house_layout(rng, int(rng.integers(1, 4)))
@@ -142,7 +142,7 @@ def classic() -> None:
         )
     for kind in ("draw", "hit"):
         reports = [r for k, r, _, _ in rows if k == kind]
-        agree = [a for k, _, a, _ in rows if k == kind]
+        agreed = [a for k, _, a, _ in rows if k == kind]
         walls = [w for k, _, _, w in rows if k == kind]
         speed = max(abs(r.speed_rel_error) for r in reports)
         heading = max(abs(r.heading_error_rad) for r in reports)
@@ -154,7 +154,7 @@ def classic() -> None:
             f"{kind}s: |speed err| max {100 * speed:.4f} %, |heading err| max {heading:.1e} rad, "
             f"Drake-model max {1e3 * gap:.2f} mm from Drake's release, {1e3 * planned:.2f} mm "
             f"from the planned one; max overlap {1e3 * overlap:.2f} mm, smallest resting gap "
-            f"{1e3 * resting:.2f} mm, in-play disagreements {agree.count(False)}, wall median "
+            f"{1e3 * resting:.2f} mm, in-play disagreements {agreed.count(False)}, wall median "
             f"{statistics.median(walls):.2f} s"
         )
 

@@ -89,7 +89,7 @@ def _hull_file(path: str) -> str:
     target = source.with_name(f"{source.stem}.hull.obj")
     if target.is_file():
         return str(target)
-    hull = Convex(str(source)).GetConvexHull()
+    hull = Convex(source).GetConvexHull()
     lines = []
     for i in range(hull.num_vertices()):
         x, y, z = (float(c) for c in hull.vertex(i))
@@ -126,7 +126,11 @@ def _add_shapes(plant, files, base, arm, params: ContactParams) -> tuple[list, l
         for k, path in enumerate(paths):
             hulls.append(
                 plant.RegisterCollisionGeometry(
-                    body, RigidTransform(), Convex(_hull_file(path)), f"{link}_hull_{k}", material
+                    body,
+                    RigidTransform(),
+                    Convex(Path(_hull_file(path))),
+                    f"{link}_hull_{k}",
+                    material,
                 )
             )
     return chassis, hulls

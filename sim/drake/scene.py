@@ -241,7 +241,7 @@ def add_ice(
         "start_line": sheet.start_line_m,
         "throw_line": sheet.throw_line_m,
         "tee_line": sheet.house_center_m,
-        "back_line": sheet.back_line_m,
+        "back_line": sheet.length_m if sheet.back_line_m is None else sheet.back_line_m,
     }
     for name, x in lines.items():
         plant.RegisterVisualGeometry(
