@@ -10,8 +10,9 @@ glide scene, and the real-time factor (simulated time / wall time).
 draws and 10 hits among one to three stones in the house), ``hard`` (double takeouts, raises, a
 cluster of 4, thin hits, fast takeouts through 8 stones, shots at the robot's top speed, stones
 near the release), ``random`` (50 random layouts of 6 stones with random throws, seeded: the gap
-distribution and the verdicts) and ``stiffness`` (the random set again at stone-stone stiffness
-1e7, 1e8, 1e9 and 1e10 N/m: the convergence of the gaps). Plans are made once per shot.
+distribution and the verdicts) and ``stiffness`` (the first 20 random shots at stone-stone
+stiffness 1e7, 1e8, 1e9 and 1e10 N/m: the convergence of the gaps). Plans are made once per
+shot.
 """
 
 from __future__ import annotations
@@ -165,6 +166,10 @@ def _aimed(target, offset: float, speed: float, y0: float = 0.0) -> Throw:
     return Throw(PAPER_SHEET.throw_line_m, y0, speed, heading)
 
 
+STIFFNESS_SHOTS = 20
+"""How many of the random shots the stiffness part repeats at each stiffness."""
+
+
 def hard_shots():
     """The hard cases: (name, throw, layout)."""
     r = PAPER_STONE.radius_m
@@ -295,7 +300,8 @@ def study(parts) -> None:
         elif part == "stiffness":
             for k in (1e7, 1e8, 1e9, 1e10):
                 contact = ContactParams(stone_stiffness_n_m=k)
-                _summary(f"k = {k:.0e} N/m", _study(random_shots(), contact, rows=False))
+                shots = random_shots()[:STIFFNESS_SHOTS]
+                _summary(f"k = {k:.0e} N/m", _study(shots, contact, rows=False))
         else:
             raise SystemExit(f"unknown part {part!r}: classic, hard, random or stiffness")
 
