@@ -21,7 +21,10 @@ EXIT_FAIL = 3
 """Exit status of ``curlbot validate`` when Drake's verdict is a fail (2 is bad input)."""
 
 NAME = "validate"
-HELP = "run a plan file in Drake (push, release, glide, collisions) and compare with the model"
+HELP = (
+    "run a plan file in Drake (push, release, glide, collisions), compare with the model and "
+    "judge it (exit 3 on a failed verdict)"
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -141,6 +144,11 @@ def _xy(points) -> str:
 
 
 def _reason(check: dict) -> str:
+    if check["name"] == "in_play":
+        return (
+            f"  in_play (stone {check['stone']}): in play in Drake {check['drake']}, "
+            f"in the model {check['model']}"
+        )
     skip = {"name", "value", "bound", "unit", "passed"}
     extra = ", ".join(f"{k} {v}" for k, v in check.items() if k not in skip)
     where = f" ({extra})" if extra else ""

@@ -135,6 +135,9 @@ class Check:
 
     def as_text(self) -> str:
         """One line: name, details, value and bound."""
+        if self.name == "in_play":
+            d = self.details
+            return f"in_play (stone {d['stone']}): Drake {d['drake']}, model {d['model']}"
         extra = ", ".join(f"{k} {v}" for k, v in self.details.items())
         where = f" ({extra})" if extra else ""
         return f"{self.name}{where}: {self.value:.4g} {self.unit} (bound {self.bound:.4g})"
