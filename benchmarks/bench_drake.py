@@ -10,8 +10,8 @@ glide scene, and the real-time factor (simulated time / wall time).
 draws and 10 hits among one to three stones in the house), ``hard`` (double takeouts, raises, a
 cluster of 4, thin hits, fast takeouts through 8 stones, shots at the robot's top speed, stones
 near the release), ``random`` (50 random layouts of 6 stones with random throws, seeded: the gap
-distribution and the verdicts) and ``stiffness`` (the first 20 random shots at stone-stone
-stiffness 1e7, 1e8, 1e9 and 1e10 N/m: the convergence of the gaps). Plans are made once per
+distribution and the verdicts) and ``stiffness`` (the random shots at stone-stone stiffness
+1e7, 1e8, 1e9 and 1e10 N/m: the convergence of the gaps). Plans are made once per
 shot.
 """
 
@@ -166,7 +166,7 @@ def _aimed(target, offset: float, speed: float, y0: float = 0.0) -> Throw:
     return Throw(PAPER_SHEET.throw_line_m, y0, speed, heading)
 
 
-STIFFNESS_SHOTS = 20
+STIFFNESS_SHOTS = 50
 """How many of the random shots the stiffness part repeats at each stiffness."""
 
 
