@@ -270,21 +270,32 @@ def _study(shots, contact: ContactParams = DEFAULT_CONTACT, rows: bool = True):
 
 def _summary(label: str, reports) -> None:
     gaps = np.concatenate([r.rest_gaps_m for r in reports])
+    worst = np.array([r.rest_gaps_m.max() for r in reports])
+    moved = np.concatenate([r.rest_gaps_m[_moved(r)] for r in reports])
     agree = np.concatenate([r.in_play_drake == r.in_play_analytic for r in reports])
     verdicts = [r.verdict for r in reports]
     failed: dict[str, int] = {}
     for v in verdicts:
         for name in {c.name for c in v.reasons}:
             failed[name] = failed.get(name, 0) + 1
+    mm = 1e3
     print(
-        f"{label}: {len(reports)} throws, {gaps.size} stones; rest gap median "
-        f"{1e3 * np.median(gaps):.2f} mm, 90th {1e3 * np.percentile(gaps, 90):.2f} mm, 95th "
-        f"{1e3 * np.percentile(gaps, 95):.2f} mm, max {1e3 * gaps.max():.2f} mm; in-play flags "
-        f"agree {int(agree.sum())}/{agree.size} ({100 * agree.mean():.1f} %); verdicts "
+        f"{label}: {len(reports)} throws, {gaps.size} stones; rest gap per stone median "
+        f"{mm * np.median(gaps):.2f} mm, 90th {mm * np.percentile(gaps, 90):.2f} mm, 95th "
+        f"{mm * np.percentile(gaps, 95):.2f} mm, max {mm * gaps.max():.2f} mm; over the "
+        f"{moved.size} stones that move, median {mm * np.median(moved):.2f} mm, 95th "
+        f"{mm * np.percentile(moved, 95):.2f} mm; largest gap per throw median "
+        f"{mm * np.median(worst):.2f} mm, 95th {mm * np.percentile(worst, 95):.2f} mm; in-play "
+        f"flags agree {int(agree.sum())}/{agree.size} ({100 * agree.mean():.1f} %); verdicts "
         f"{sum(v.passed for v in verdicts)} pass / {sum(not v.passed for v in verdicts)} fail "
         f"(reasons: {dict(sorted(failed.items()))})",
         flush=True,
     )
+
+
+def _moved(report: ValidationReport) -> np.ndarray:
+    start = np.vstack([[report.release_drake.x_m, report.release_drake.y_m], report.layout_xy])
+    return np.hypot(*(report.final_analytic - start).T) > 1e-3
 
 
 def study(parts) -> None:

@@ -142,3 +142,20 @@ def test_the_handoff_does_not_change_the_outcome(takeout, shift_s):
     )
     assert np.max(np.hypot(*(moved.final_drake - report.final_drake).T)) < 1e-4
     assert np.array_equal(moved.in_play_drake, report.in_play_drake)
+
+
+def test_stone_past_the_back_line_before_the_handoff_rests_where_it_crossed(takeout):
+    """The struck stone leaves over the back line while the robot still brakes: its final
+    position is where it crossed (x = back line + r to 1 mm: the crossing is interpolated
+    linearly between the stones' scene's steps, a few mm apart at ~2 m/s on a straight
+    path), as in the model, not where it was at the hand-off."""
+    _, report = takeout
+    sheet = report.sheet
+    x = report.glide.xy[:, 1, 0]
+    beyond = np.flatnonzero(np.nan_to_num(x, nan=0.0) - PAPER_STONE.radius_m > sheet.back_line_m)
+    assert report.glide.t[beyond[0]] < report.execution.handoff_time_s
+    assert not report.in_play_drake[1] and not report.in_play_analytic[1]
+    assert report.final_drake[1, 0] == pytest.approx(
+        sheet.back_line_m + PAPER_STONE.radius_m, abs=1e-3
+    )
+    assert np.hypot(*(report.final_drake[1] - report.final_analytic[1])) < 1e-3

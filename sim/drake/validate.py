@@ -212,6 +212,7 @@ class ValidationReport:
         verdict: Pass or fail, with every check (:func:`judge`).
         execution, glide: The two scenes' full results (logs for replays).
         spec, sheet, stone: The parameters the throw was validated with.
+        layout_xy: (M, 2) the resting stones it was validated among [m].
     """
 
     release_planned: ReleaseState
@@ -243,6 +244,7 @@ class ValidationReport:
     spec: RobotSpec = field(default=PAPER_ROBOT, repr=False)
     sheet: Sheet = field(default=PAPER_SHEET, repr=False)
     stone: Stone = field(default=PAPER_STONE, repr=False)
+    layout_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
 
     @property
     def rest_gaps_m(self) -> np.ndarray:
@@ -528,4 +530,5 @@ def validate(
         spec=spec,
         sheet=sheet,
         stone=stone,
+        layout_xy=layout,
     )
