@@ -279,6 +279,10 @@ def _summary(label: str, reports) -> None:
         for name in {c.name for c in v.reasons}:
             failed[name] = failed.get(name, 0) + 1
     mm = 1e3
+    slip = {
+        phase: max(r.execution.limits.wheel_slip_s[phase] for r in reports)
+        for phase in ("push", "braking", "stopped")
+    }
     print(
         f"{label}: {len(reports)} throws, {gaps.size} stones; rest gap per stone median "
         f"{mm * np.median(gaps):.2f} mm, 90th {mm * np.percentile(gaps, 90):.2f} mm, 95th "
@@ -288,7 +292,8 @@ def _summary(label: str, reports) -> None:
         f"{mm * np.median(worst):.2f} mm, 95th {mm * np.percentile(worst, 95):.2f} mm; in-play "
         f"flags agree {int(agree.sum())}/{agree.size} ({100 * agree.mean():.1f} %); verdicts "
         f"{sum(v.passed for v in verdicts)} pass / {sum(not v.passed for v in verdicts)} fail "
-        f"(reasons: {dict(sorted(failed.items()))})",
+        f"(reasons: {dict(sorted(failed.items()))}); longest wheel slide per phase [s] "
+        f"{ {k: round(v, 3) for k, v in slip.items()} }",
         flush=True,
     )
 
