@@ -30,10 +30,15 @@ y = s (d - d_0) obey y'' = -S y, so each mode of Q oscillates (or, for omega = 0
 linearly) and y, its integrals (the impulses, the velocity change) and the overlaps of the open
 contacts are sums of cos, sin and polynomials in tau. The next change of the contact set (a
 contact reaching its peak, unloading, closing) is found by sampling that closed form every
-0.1 / omega_max and locating the first violated sample to 1e-15 of that spacing by repeated
-32-point subdivision. So the work of an impact is one symmetric eigendecomposition per change of
-the contact set, and many impacts of the same size are solved together
-(:func:`resolve_clusters`), which is how the engine resolves the cluster impacts of a batch.
+0.1 / omega_max and locating the change between the first violated sample and the one before by
+regula falsi (Illinois), to 1e-14 of the spacing or until the violated guard is within 1e-14 of
+the impact's scale (the change is applied where the changing contact's force or approach rate
+vanishes, so the location error enters the outcome only at second order). A contact closes only
+once its overlap exceeds its level by 1e-12 of the scale (:data:`_NOISE`): the modal sums carry
+rounding noise of either sign on contacts the pulse has not reached. So the work of an impact is
+one symmetric eigendecomposition per change of the contact set, and many impacts of the same
+size are solved together (:func:`resolve_clusters`), which is how the engine resolves the
+cluster impacts of a batch.
 
 Each change of the contact set, and each stretch of 3.2 / omega_max without one, is one unit of
 work; an impact that needs more than its budget of units raises
@@ -41,10 +46,12 @@ work; an impact that needs more than its budget of units raises
 ``max_events``), so a cap always trips after a bounded amount of computation.
 
 For a binary impact this gives the closed form dv = (1 + e) w / 2 n to ~1e-15 relative (a test
-checks it). For a touching collinear chain of equal masses it is **not** Newton's cradle of
-successive binary impacts: a stone striking a touching row of two leaves the first moving back
-slightly and the last two moving forward at different speeds (dispersion of the spring chain),
-which is also what Drake's compliant contact gives (``tests/test_cluster_impact.py``).
+checks it to 1e-12); it agrees with the earlier implementation, which stepped the springs with
+matrix exponentials, to ~1e-15 m/s on clusters of four stones. For a touching collinear chain of
+equal masses it is **not** Newton's cradle of successive binary impacts: a stone striking a
+touching row of two leaves the first moving back slightly and the last two moving forward at
+different speeds (dispersion of the spring chain), which is also what Drake's compliant contact
+gives (``tests/test_cluster_impact.py``).
 """
 
 from __future__ import annotations
@@ -556,10 +563,16 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
     # A bisection whenever the bracket has not halved in _PATIENCE steps keeps the location
     # bounded (Illinois alone can crawl on a guard as flat as the closing of a far contact).
     reference, waited = hi - lo, np.zeros(len(ok), dtype=int)
+    # The lanes still locating, and the closed form of a superset of them (cut down to them
+    # only when they are fewer than half of it, so few steps pay for taking the subset).
+    held, held_of = sub, np.arange(len(ok))
     for _ in range(_LOCATE_STEPS):
         k = np.flatnonzero((hi - lo > tight) & (np.max(g_hi, axis=1) > close))
         if not k.size:
             break
+        if 2 * k.size < len(held_of):
+            held, held_of = _subset(sub, k), k
+        where = np.searchsorted(held_of, k)
         a, b = lo[k], hi[k]
         # Regula falsi on the guard of the contact most violated at the upper end.
         q = np.argmax(g_hi[k], axis=1)
@@ -569,8 +582,9 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
         guess = b - fb * (b - a) / np.where(span > 0.0, span, 1.0)
         slow = waited[k] >= _PATIENCE
         guess = np.where(~slow & (span > 0.0) & (guess > a) & (guess < b), guess, middle)
-        part = _subset(sub, k)
-        guard = state.guards(part.rows, *state.evaluate(part, guess[:, None]))[:, 0]
+        at = np.zeros(len(held_of))
+        at[where] = guess
+        guard = state.guards(held.rows, *state.evaluate(held, at[:, None]))[where, 0]
         up = np.any(guard > 0.0, axis=1)
         # Illinois: halve the values at the end that stays for the second time running.
         g_lo[k] = np.where((up & (side[k] == 1))[:, None], 0.5 * g_lo[k], g_lo[k])
