@@ -334,6 +334,7 @@ class _Coupled:
         )
         self.body_name = {b: plant.get_body(b).name() for b in robot_bodies}
         self.held_body = scene.stones[0].body.index()
+        self.world = plant.world_body().index()
         self.wheels = {j.child_body().index() for j in robot.wheel_joints}
         self.wheel_v = np.array([j.velocity_start() for j in robot.wheel_joints])
         self.arm_v = np.array([j.velocity_start() for j in robot.arm_joints])
@@ -405,6 +406,8 @@ class _Coupled:
     def stones_near(self, pose) -> bool:
         """True if a free stone moves or rests within ``_SYNC_RANGE_M`` of the base (before the
         release the stones' scene is advanced only then: it is autonomous otherwise)."""
+        if self.stones.count == 1:
+            return False
         q, v = self.stones.states()
         free = ~self.stones.parked
         moving = np.any(np.abs(v[free, 3:5]) > 1e-3)
@@ -418,6 +421,8 @@ class _Coupled:
         for n in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(n)
             a, b = info.bodyA_index(), info.bodyB_index()
+            if a == self.world and b in self.stone_of:  # a foot on the ice
+                continue
             f = np.asarray(info.contact_force())
             if a in self.wheels or b in self.wheels:
                 if a in self.stone_of or b in self.stone_of:
