@@ -460,7 +460,7 @@ class _Coupled:
             robot, stone_body, force = b, a, -f
         stone = self.stone_of[stone_body]
         body = "held_stone" if robot == self.held_body else self.body_name[robot]
-        record = self.touches.setdefault((body, stone), [phase, t - dt, not held, 0.0, 0.0])
+        record = self.touches.setdefault((body, stone), [phase, float(t - dt), not held, 0.0, 0.0])
         record[2] = record[2] or not held
         magnitude = float(np.linalg.norm(force))
         record[3] += magnitude * dt
