@@ -189,17 +189,17 @@ def _phi3(x: NDArray, sin: NDArray) -> NDArray:
 class _Modes(NamedTuple):
     """The closed form of the current contact set of some lanes (see the module docstring).
 
-    With c0, c1, c2 the modal loads and their first and second integrals (L', P, C) at some
-    times, the contacts' weighted loads are y = c0 Q^T, so the overlap of a loaded contact is
-    level + y / s, the rates are rate - c1 Q^T s G G^T, the overlaps of the open contacts
-    d + rate tau - c2 Q^T s G G^T, the velocities u - c1 Q^T s G and the impulses j + s c1 Q^T.
+    With c0, c1, c2 the modal loads and their first and second integrals (L', C, P) at some
+    times, the contacts' weighted loads are y = Q c0, so the overlap of a loaded contact is
+    level + y / s, the rates are rate - G G^T s Q c1, the overlaps of the open contacts
+    d + rate tau - G G^T s Q c2, the velocities u - G^T s Q c1 and the impulses j + s Q c1.
 
     Attributes:
         rows: Indices of the lanes it describes.
         omega: Frequencies (L, C) of the modes of S = s G G^T s = Q diag(omega^2) Q^T.
         eta, eta_rate: Modal loads Q^T y and their rates at the base time (L, C).
-        qt: Q^T (L, C, C), modes to contacts.
-        push: Q^T s G G^T (L, C, C), integrated modal loads to rate changes.
+        q: Q (L, C, C), modes to contacts.
+        push_t: G G^T s Q (L, C, C), integrated modal loads to rate changes.
         s, inv_s: sqrt of the stiffnesses (L, C), 0 for open contacts, and its inverse (1 there).
         level: Overlap d_0 of zero force of each contact (L, C).
         u, d, j: Velocities (L, 2N), overlaps (L, C), impulses (L, C) at the base time.
@@ -211,8 +211,8 @@ class _Modes(NamedTuple):
     omega: NDArray
     eta: NDArray
     eta_rate: NDArray
-    qt: NDArray
-    push: NDArray
+    q: NDArray
+    push_t: NDArray
     s: NDArray
     inv_s: NDArray
     level: NDArray
@@ -249,15 +249,15 @@ class _Lanes:
         return np.where(self.mode[rows] == _ELASTIC, self.peak[rows] * (1.0 - self.e**2), 0.0)
 
     def guards(self, rows: NDArray, d: NDArray, rate: NDArray) -> NDArray:
-        """(L', ..., C) > 0 where a contact's mode has ended, at overlaps ``d`` and ``rate``.
+        """(L', C, P) > 0 where a contact's mode has ended, at overlaps ``d`` and rates ``rate``
+        (L', C, P) of P times each.
 
         A contact closes (open to loading, unloading back to loading) only beyond the rounding
         noise of the lane's closed form (:data:`_NOISE`); it unloads and peaks exactly at zero.
         """
-        shape = (len(rows),) + (1,) * (d.ndim - 2) + (d.shape[-1],)
-        mode = self.mode[rows].reshape(shape)
-        peak = self.peak[rows].reshape(shape)
-        noise = self.noise[rows].reshape((len(rows),) + (1,) * (d.ndim - 1))
+        mode = self.mode[rows][:, :, None]
+        peak = self.peak[rows][:, :, None]
+        noise = self.noise[rows][:, None, None]
         low = peak * (1.0 - self.e**2)
         virgin = np.maximum(-rate if self.e < 1.0 else -np.inf, -d)
         elastic = np.maximum(d - peak - noise, low - d)
@@ -278,43 +278,54 @@ class _Lanes:
         eta = (qt @ (s * (d - level))[:, :, None])[..., 0]
         eta_rate = (qt @ (s * rate)[:, :, None])[..., 0]
         h = _SPACING / np.sqrt(lam.max(axis=1))
-        push = (qt * s[:, None, :]) @ h_mat
+        push_t = h_mat @ (q * s[:, :, None])
         inv_s = 1.0 / np.where(s > 0.0, s, 1.0)
         j = self.j[rows].copy()
         return _Modes(
-            rows, np.sqrt(lam), eta, eta_rate, qt, push, s, inv_s, level, u, d, j, rate, h
+            rows, np.sqrt(lam), eta, eta_rate, q, push_t, s, inv_s, level, u, d, j, rate, h
         )
 
-    def evaluate(self, m: _Modes, tau: NDArray, full: bool = False):
-        """Overlaps and rates (L', P, C) at times ``tau`` (L', P) after the base of ``m``; with
-        ``full`` also the velocities (L', P, 2N) and impulses (L', P, C).
+    def evaluate(self, m: _Modes, tau: NDArray, full: bool = False, step: NDArray | None = None):
+        """Overlaps and rates (L', C, P) at times ``tau`` (L', P) after the base of ``m``; with
+        ``full`` also the velocities (L', 2N, P) and impulses (L', C, P).
 
         With x = omega tau the modal loads are eta cos x + eta' sin(x) / omega, and their first
         and second integrals use (1 - cos x) / omega^2 (written sin^2 / (1 + cos) where cos > 0,
         free of cancellation) and tau^3 (x - sin x) / x^3 (:func:`_phi3`); omega = 0 gives the
-        limits tau, tau^2 / 2 and tau^3 / 6.
+        limits tau, tau^2 / 2 and tau^3 / 6. With ``step`` (L',) the times of each row are
+        evenly spaced by it, and cos and sin are taken as powers of exp(i omega step) from the
+        first time (rounding ~P eps, for the search; the state of a change is evaluated
+        directly).
         """
-        t = tau[:, :, None]
-        omega = m.omega[:, None, :]
+        t = tau[:, None, :]
+        omega = m.omega[:, :, None]
         x = omega * t
-        sin, cos = np.sin(x), np.cos(x)
+        if step is None:
+            sin, cos = np.sin(x), np.cos(x)
+        else:
+            turn = np.exp(1j * m.omega * step[:, None])
+            spin = np.empty(x.shape, dtype=complex)
+            spin[:, :, 0] = np.exp(1j * x[:, :, 0])
+            spin[:, :, 1:] = turn[:, :, None]
+            spin = np.cumprod(spin, axis=2)
+            sin, cos = spin.imag, spin.real
         moving = omega > 0.0
         w = np.where(moving, omega, 1.0)
         s1 = np.where(moving, sin / w, t)
         half = np.where(cos > 0.0, sin * sin / np.maximum(1.0 + cos, 1.0), 1.0 - cos)
         s2 = np.where(moving, half / (w * w), 0.5 * t * t)
         s3 = t * t * t * _phi3(x, sin)
-        eta, eta_rate = m.eta[:, None, :], m.eta_rate[:, None, :]
+        eta, eta_rate = m.eta[:, :, None], m.eta_rate[:, :, None]
         c1 = eta * s1 + eta_rate * s2
-        rate = m.rate[:, None, :] - c1 @ m.push
-        loaded = m.level[:, None, :] + ((eta * cos + eta_rate * s1) @ m.qt) * m.inv_s[:, None, :]
-        free = m.d[:, None, :] + m.rate[:, None, :] * t - (eta * s2 + eta_rate * s3) @ m.push
-        d = np.where(m.s[:, None, :] > 0.0, loaded, free)
+        rate = m.rate[:, :, None] - m.push_t @ c1
+        loaded = m.level[:, :, None] + (m.q @ (eta * cos + eta_rate * s1)) * m.inv_s[:, :, None]
+        free = m.d[:, :, None] + m.rate[:, :, None] * t - m.push_t @ (eta * s2 + eta_rate * s3)
+        d = np.where(m.s[:, :, None] > 0.0, loaded, free)
         if not full:
             return d, rate
-        y1 = c1 @ m.qt
-        u = m.u[:, None, :] - (y1 * m.s[:, None, :]) @ self.g[m.rows]
-        return d, rate, u, m.j[:, None, :] + m.s[:, None, :] * y1
+        y1 = m.q @ c1
+        u = m.u[:, :, None] - self.g[m.rows].transpose(0, 2, 1) @ (y1 * m.s[:, :, None])
+        return d, rate, u, m.j[:, :, None] + m.s[:, :, None] * y1
 
     def switch(self, rows: NDArray, ended: NDArray) -> None:
         """Apply the mode changes ``ended`` (L', C) of the lanes ``rows`` at their state."""
@@ -513,11 +524,11 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
 
     The closed form is sampled every ``h`` in blocks of 32 samples (each block without a change
     costs one unit of work) until a sample violates a guard; between that sample and the one
-    before, the first violation is located by the Illinois variant of regula falsi on the
-    largest guard (continuous in tau), with a bisection every third step so the bracket at
-    least halves then, to 1e-14 h (the mode change is applied where the force or the approach
-    rate of the changing contact vanishes, so the location error enters the outcome only at
-    second order).
+    before, the change is located by the Illinois variant of regula falsi on the guard most
+    violated at the upper end, with a bisection whenever the bracket has not halved in
+    _PATIENCE steps, to 1e-14 h or until that guard is within 1e-14 of the scale (the mode
+    change is applied where the force or the approach rate of the changing contact vanishes,
+    so the location error enters the outcome only at second order).
     """
     steps = np.arange(1, _SAMPLES + 1)
     count = len(m.rows)
@@ -530,14 +541,14 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
         k = np.flatnonzero(search)
         sub = _subset(m, k)
         tau = base[k, None] + sub.h[:, None] * steps
-        guard = state.guards(sub.rows, *state.evaluate(sub, tau))
-        hit = np.any(guard > 0.0, axis=2)
+        guard = state.guards(sub.rows, *state.evaluate(sub, tau, step=sub.h))
+        hit = np.any(guard > 0.0, axis=1)
         found = np.any(hit, axis=1)
         first = np.argmax(hit, axis=1)
-        kf, ff = k[found], first[found]
-        hi[kf], g_hi[kf] = tau[found, ff], guard[found, ff]
+        kf, ff, rf = k[found], first[found], np.flatnonzero(found)
+        hi[kf], g_hi[kf] = tau[found, ff], guard[rf, :, ff]
         before = np.maximum(ff - 1, 0)
-        lo[kf], g_lo[kf] = tau[found, before], guard[found, before]
+        lo[kf], g_lo[kf] = tau[found, before], guard[rf, :, before]
         lo[kf[ff == 0]] = base[kf[ff == 0]]
         from_base[kf[ff == 0]] = True
         search[kf] = False
@@ -553,7 +564,7 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
     if np.any(from_base):  # the bracket starts at the base: the guards there
         k = np.flatnonzero(from_base)
         part = _subset(sub, k)
-        g_lo[k] = state.guards(part.rows, *state.evaluate(part, lo[k, None]))[:, 0]
+        g_lo[k] = state.guards(part.rows, *state.evaluate(part, lo[k, None]))[:, :, 0]
     # 1e-14 h, or a few units of rounding of tau if coarser (tau is counted from the base).
     tight = np.maximum(1e-14 * sub.h, 8.0 * np.finfo(float).eps * hi)
     # Or the upper end within 1e-14 of the scale of the change: its state is then that of
@@ -584,7 +595,7 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
         guess = np.where(~slow & (span > 0.0) & (guess > a) & (guess < b), guess, middle)
         at = np.zeros(len(held_of))
         at[where] = guess
-        guard = state.guards(held.rows, *state.evaluate(held, at[:, None]))[where, 0]
+        guard = state.guards(held.rows, *state.evaluate(held, at[:, None]))[where, :, 0]
         up = np.any(guard > 0.0, axis=1)
         # Illinois: halve the values at the end that stays for the second time running.
         g_lo[k] = np.where((up & (side[k] == 1))[:, None], 0.5 * g_lo[k], g_lo[k])
@@ -599,8 +610,8 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
         waited[k] = np.where(halved, 0, waited[k] + 1)
     d, rate, u, j = state.evaluate(sub, hi[:, None], full=True)
     rows = sub.rows
-    state.u[rows], state.d[rows], state.j[rows] = u[:, 0], d[:, 0], j[:, 0]
-    ended = state.guards(rows, d, rate)[:, 0] > 0.0
+    state.u[rows], state.d[rows], state.j[rows] = u[:, :, 0], d[:, :, 0], j[:, :, 0]
+    ended = state.guards(rows, d, rate)[:, :, 0] > 0.0
     state.switch(rows, ended)
     work[rows] += 1
 
