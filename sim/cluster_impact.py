@@ -62,8 +62,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robots._validate import finite
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
+from sim.params import real
 
 __all__ = [
     "ClusterImpact",
@@ -157,7 +157,33 @@ def touching_cluster(
     radius: float,
     tol: float = TOUCH_TOL_M,
 ) -> NDArray:
-    """Sorted indices of the live stones connected to ``seeds`` through touching contacts."""
+    """Sorted indices of the live stones connected to ``seeds`` through touching contacts.
+
+    Args:
+        position: Centres (N, 2) [m], finite.
+        live: (N,) flags of the stones that take part.
+        seeds: Indices of the stones the cluster grows from.
+        radius: Stone radius r [m], > 0.
+        tol: Centres within 2r + ``tol`` [m] touch, ``tol`` in [0, r].
+
+    Raises:
+        InvalidParameter: A bad shape, value or index.
+    """
+    position = _points("position", position)
+    radius, tol = _radius_and_tol(radius, tol)
+    try:
+        flags = np.asarray(live)
+    except (TypeError, ValueError) as error:
+        raise InvalidParameter("live", type(live).__name__, "bool flags") from error
+    if flags.dtype != bool or flags.shape != (len(position),):
+        raise InvalidParameter("live", f"{flags.dtype} of shape {flags.shape}",
+                               f"bool flags of shape ({len(position)},)")  # fmt: skip
+    if isinstance(seeds, str | bytes) or not all(
+        isinstance(q, int | np.integer) and not isinstance(q, bool) and 0 <= q < len(position)
+        for q in np.atleast_1d(np.asarray(seeds, dtype=object))
+    ):
+        raise InvalidParameter("seeds", seeds, f"indices in [0, {len(position) - 1}]")
+    live = flags
     gap = np.hypot(*(position[:, None, :] - position[None, :, :]).transpose(2, 0, 1))
     touch = (gap <= 2.0 * radius + tol) & live[:, None] & live[None, :]
     member = np.zeros(len(position), dtype=bool)
@@ -646,15 +672,10 @@ def resolve_cluster(
         OverlappingStones: Two centres closer than 2r - 1e-9 m.
         EventLimitExceeded: The impact needs more than ``max_events`` units of work.
     """
-    radius = finite("radius", radius)
-    if radius <= 0.0:
-        raise InvalidParameter("radius", radius, "> 0 [m]")
-    e = finite("restitution", restitution)
+    radius, tol = _radius_and_tol(radius, tol)
+    e = real("restitution", restitution)
     if not 0.0 <= e <= 1.0:
         raise InvalidParameter("restitution", restitution, "a number in [0, 1]")
-    tol = finite("tol", tol)
-    if not 0.0 <= tol <= radius:
-        raise InvalidParameter("tol", tol, f"in [0, {radius:g}] m (at most the radius)")
     if isinstance(max_events, bool) or not isinstance(max_events, int | np.integer):
         raise InvalidParameter("max_events", max_events, "an integer >= 1")
     if max_events < 1:
@@ -680,11 +701,28 @@ def resolve_cluster(
     return batch.impact(0)
 
 
+def _radius_and_tol(radius: object, tol: object) -> tuple[float, float]:
+    r = real("radius", radius)
+    if r <= 0.0:
+        raise InvalidParameter("radius", radius, "> 0 [m]")
+    t = real("tol", tol)
+    if not 0.0 <= t <= r:
+        raise InvalidParameter("tol", tol, f"in [0, {r:g}] m (at most the radius)")
+    return r, t
+
+
 def _points(name: str, value: ArrayLike) -> NDArray:
+    if isinstance(value, str | bytes):
+        raise InvalidParameter(name, value, "real numbers of shape (N, 2)")
     try:
-        array = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as error:
-        raise InvalidParameter(name, value, "real numbers of shape (N, 2)") from error
+        raise InvalidParameter(
+            name, type(value).__name__, "real numbers of shape (N, 2)"
+        ) from error
+    if raw.dtype.kind not in "iuf" and raw.size:
+        raise InvalidParameter(name, f"an array of dtype {raw.dtype}", "real numbers (N, 2)")
+    array = raw.astype(float)
     if array.size == 0:
         return np.zeros((0, 2))
     if array.ndim != 2 or array.shape[1] != 2:

@@ -271,13 +271,10 @@ GOOD = {
     ONE.position_at: (0.5,),
     ONE.velocity_at: (0.5, "before"),
 }
-"""A valid call of each public function, by position; ``touching_cluster`` is an internal
-helper of the engine and gets no checks of its own, so it is only called with good values."""
+"""A valid call of each public function, by position."""
 
 
-@pytest.mark.parametrize(
-    "function", [f for f in GOOD if f is not touching_cluster], ids=lambda f: f.__qualname__
-)
+@pytest.mark.parametrize("function", list(GOOD), ids=lambda f: f.__qualname__)
 def test_no_third_party_exception_escapes(function):
     """Each argument of each public function replaced by each wrong value: the call either
     succeeds (a value that happens to be valid there, e.g. -1.0 as a y) or raises a
