@@ -82,7 +82,7 @@ TOUCH_TOL_M = 1e-9
 ~1e-12 m, so a stone that reached its contact is well inside; the overlap tolerance of the
 layout check is the same 1e-9 m)."""
 
-CLUSTER_WORKING_MB = 64.0
+CLUSTER_WORKING_MB = 256.0
 """Default bound on the working memory of one call of :func:`resolve_clusters` [MB]: more
 impacts than fit are solved in parts, one after the other (the impacts are independent, so the
 results are the same)."""
@@ -454,15 +454,19 @@ def resolve_clusters(
     v0 = np.asarray(velocity, dtype=float)
     lanes, n = p.shape[:2]
     budget = np.broadcast_to(np.asarray(budget, dtype=np.int64), (lanes,))
-    part = max(1, int(memory_mb * 1e6 // _impact_bytes(n)))
-    if lanes > part:  # impacts are independent: solve them in parts that fit the memory bound
+    # Impacts are independent: solve them in parts that fit the memory bound, first for finding
+    # the contacts (which needs memory for every pair), then for the contacts they have.
+    part = max(1, int(memory_mb * 1e6 // _pair_bytes(n)))
+    if lanes <= part:
+        first, second, normal, valid = _contacts(p, radius, tol)
+        part = max(1, int(memory_mb * 1e6 // _contact_bytes(first.shape[1], n)))
+    if lanes > part:
         parts = [
             resolve_clusters(p[s : s + part], v0[s : s + part], radius, restitution,
                              budget[s : s + part], tol, memory_mb)
             for s in range(0, lanes, part)
         ]  # fmt: skip
         return _joined(parts)
-    first, second, normal, valid = _contacts(p, radius, tol)
     c = first.shape[1]
     g = np.zeros((lanes, c, 2 * n))
     rows, cols = np.nonzero(valid)
@@ -497,13 +501,23 @@ def impact_memory_mb(n: int) -> float:
     return _impact_bytes(n) / 1e6
 
 
+def _pair_bytes(n: int) -> int:
+    """Working bytes per impact of N stones while its contacts are found (~10 arrays of its
+    N(N-1)/2 pairs)."""
+    return 80 * (n * (n - 1) // 2) + 1024
+
+
+def _contact_bytes(c: int, n: int) -> int:
+    """Working bytes per impact of N stones with C contacts while it is solved: the sampled
+    closed form (~40 arrays of 32 samples per contact), the contact matrices (~6 of C x C) and
+    the maps to the velocities (~4 of C x N)."""
+    return 8 * (40 * _SAMPLES * c + 6 * c * c + 4 * c * n) + 1024
+
+
 def _impact_bytes(n: int) -> int:
-    """Bound on the working bytes of one impact of N stones: its pairs (~10 arrays of N(N-1)/2),
-    the sampled closed form (~40 arrays of 32 samples per contact) and the contact matrices, for
-    at most 3N contacts (equal discs that do not overlap touch at most 6 others each)."""
-    pairs = n * (n - 1) // 2
-    c = min(pairs, 3 * n)
-    return 8 * (10 * pairs + 40 * _SAMPLES * c + 6 * c * c + 4 * c * n) + 1024
+    """Bound on the working bytes of one impact of N stones, for at most 3N contacts (equal
+    discs that do not overlap touch at most 6 others each)."""
+    return max(_pair_bytes(n), _contact_bytes(min(n * (n - 1) // 2, 3 * n), n))
 
 
 def _joined(parts: list[ClusterBatch]) -> ClusterBatch:
