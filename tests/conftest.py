@@ -1,5 +1,10 @@
 """Shared test set-up: a fixed hypothesis profile, and the demo run once per session.
 
+The tests mirror the code: ``tests/<package>/test_<module>.py`` tests ``<package>/<module>.py``
+(``test_<module>_<aspect>.py`` where one module has several files of tests, such as the plan-file
+reader's hostile inputs and fuzzing); the files left at the top level test the project as a
+whole (the README, the notebooks, the browser renderings, the suite's own bounds).
+
 Hypothesis runs derandomised and without its example database by default (profile ``ci``), so
 every clone draws the same examples and a run takes the same time. ``HYPOTHESIS_PROFILE=ci-trace``
 is the same profile printing each example (with ``pytest -s``), to compare two runs;
@@ -11,9 +16,14 @@ from __future__ import annotations
 
 import json
 import os
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import Verbosity, settings
+
+# Shared test helpers (tests/_layouts.py) import as top-level modules from every test folder.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
 # The ci profile, printing every example it tries (pytest -s): two runs can be diffed.

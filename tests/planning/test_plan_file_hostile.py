@@ -35,7 +35,7 @@ from planning.plan_file import (
 from robots.errors import InvalidParameter, PlanFileError, ResourceLimitExceeded
 from robots.trajectory import ReleaseState, Trajectory
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _trajectory(scale: float = 1.0) -> Trajectory:

@@ -34,7 +34,7 @@ from robots.model import (
 )
 from robots.params import PAPER_ROBOT, WHEEL_NAMES, StonePayload
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _urdf_masses(path: Path) -> float:

@@ -12,7 +12,7 @@ import planning
 import robots
 import sim
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def test_every_place_reports_the_pyproject_version():

@@ -15,7 +15,7 @@ from robots.assets import kinova_urdf_path, scout_mini_urdf_path
 from robots.params import PAPER_ROBOT, WHEEL_NAMES
 from sim.params import PAPER_STONE
 
-README = Path(__file__).resolve().parents[1] / "robots" / "README.md"
+README = Path(__file__).resolve().parents[3] / "robots" / "README.md"
 
 
 def _run(capsys, *argv: str) -> tuple[int, str, str]:
