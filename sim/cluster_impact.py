@@ -633,6 +633,12 @@ def _advance(state: _Lanes, m: _Modes, budget: NDArray, work: NDArray) -> None:
         guess = b - fb * (b - a) / np.where(span > 0.0, span, 1.0)
         slow = waited[k] >= _PATIENCE
         guess = np.where(~slow & (span > 0.0) & (guess > a) & (guess < b), guess, middle)
+        # A guard far from linear over the bracket (one end 1000 times closer to zero than the
+        # other, e.g. the overlap of a far contact rising as a power of tau) makes the secant
+        # crawl: step a sixteenth of the bracket from the end near the root instead.
+        width = b - a
+        guess = np.where(~slow & (-fa < 1e-3 * fb), np.maximum(guess, a + width / 16), guess)
+        guess = np.where(~slow & (fb < 1e-3 * -fa), np.minimum(guess, b - width / 16), guess)
         at = np.zeros(len(held_of))
         at[where] = guess
         guard = state.guards(held.rows, *state.evaluate(held, at[:, None]))[where, :, 0]
