@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from planning.feasibility import RobotLimits, check_throw, push_requirements
@@ -87,8 +88,6 @@ def test_limits_must_be_positive():
 def test_feasible_mask_agrees_with_check_throw():
     """The vectorised mask accepts exactly the throws check_throw accepts (random throws over
     and beyond the feasible range)."""
-    import numpy as np
-
     from planning.feasibility import feasible_mask
 
     rng = np.random.default_rng(7)
@@ -107,3 +106,132 @@ def test_feasible_mask_agrees_with_check_throw():
             accepted = False
         assert mask[k] == accepted, (x0[k], y0[k], speed[k], heading[k])
     assert 0.1 < mask.mean() < 0.9  # both outcomes are exercised
+
+
+# -- the load model, the footprint and the planner's margins ------------------------------------
+
+
+@pytest.fixture(scope="module")
+def paper():
+    from planning.feasibility import robot_limits
+
+    return robot_limits()
+
+
+def test_footprint_is_the_hull_of_the_wheels_and_the_chassis(paper):
+    """Seen from above the base spans the wheels' outer edges: x = +-(0.225 + 0.0875) m (axle
+    plus wheel radius), y = +-(0.215 + 0.075) m (half track plus half wheel width); the
+    0.56 m x 0.27 m chassis lies inside."""
+    from planning.feasibility import base_footprint
+
+    corners = base_footprint()
+    assert sorted(map(tuple, np.round(corners, 12))) == sorted(
+        (sx * 0.3125, sy * 0.29) for sx in (-1, 1) for sy in (-1, 1)
+    )
+    np.testing.assert_allclose(np.asarray(paper.footprint_m), corners)
+
+
+@pytest.mark.parametrize(
+    "throw, bound",
+    [
+        (Throw(3.3, 0.4, 1.6, -0.1), "start_point_on_sheet"),
+        (Throw(3.3, 0.55, 1.0, 0.1), "throw_point_on_sheet"),
+        (Throw(3.3, 0.45, 2.0, 0.1), "stop_point_on_sheet"),
+    ],
+)
+def test_a_robot_beyond_a_side_line_is_refused_where_it_leaves(paper, throw, bound):
+    """The stone stays on the sheet in all three, but the base's footprint would not: at the
+    start line, at the release, or where the braking ends (U0^2 / (2 b) further along phi0).
+    The refusal names the point and the footprint's |y| there, which exceeds w/2 = 0.8 m."""
+    import math
+
+    from planning.states import start_line_state, throw_line_state
+
+    with pytest.raises(InfeasibleThrow) as e:
+        check_throw(throw, paper)
+    assert e.value.bound == bound
+    if bound == "start_point_on_sheet":
+        y = start_line_state(throw, 0.4).y
+    else:
+        run = throw.speed**2 / (2 * paper.brake_deceleration_m_s2)
+        y = throw_line_state(throw, 0.4).y + (bound == "stop_point_on_sheet") * run * math.sin(
+            throw.heading
+        )
+    c, s = math.cos(throw.heading), math.sin(throw.heading)
+    worst = max(abs(y + s * px + c * py) for px, py in paper.footprint_m)
+    assert e.value.value == pytest.approx(worst, abs=1e-12) and e.value.value > e.value.limit
+    assert e.value.limit == 0.8
+
+
+def test_the_traction_check_is_what_the_most_loaded_wheel_allows(paper):
+    """With the load model the traction condition binds at a constant acceleration whose rear
+    wheels use all their grip: below it the check passes, above it refuses 'traction' naming a
+    rear wheel and the total that wheel's load allows, less than F_m_h."""
+    import math
+
+    from sim.params import PAPER_STONE
+
+    a_max = paper.acceleration_limit(PAPER_STONE, 1.0)
+    u_max = math.sqrt(2 * 1.5 * a_max)  # a 1.5 m push
+    req = check_throw(Throw(2.1, 0.0, u_max * (1 - 1e-9), 0.0), paper)
+    assert req.traction_ratio == pytest.approx(1.0, abs=1e-8)
+    with pytest.raises(InfeasibleThrow) as e:
+        check_throw(Throw(2.1, 0.0, u_max * (1 + 1e-6), 0.0), paper)
+    assert e.value.bound == "traction" and "rear" in str(e.value)
+    assert e.value.limit < 50.0
+
+
+def test_the_wheel_speed_can_be_checked_exactly_beside_a_traction_margin(paper):
+    """The planner's check: traction margin 1e-3, the wheel-speed limit exact (the release
+    speed is fixed; the optimiser keeps its margin before it). U0 = 2.7 m/s passes, 2.7001 m/s
+    is refused with the limit 2.7; with one margin for both (the default) the sliver
+    (2.6973, 2.7] is refused."""
+    check_throw(Throw(3.3, 0.0, 2.7, 0.0), paper, margin=1e-3, wheel_speed_margin=0.0)
+    with pytest.raises(InfeasibleThrow) as e:
+        check_throw(Throw(3.3, 0.0, 2.7001, 0.0), paper, margin=1e-3, wheel_speed_margin=0.0)
+    assert (e.value.bound, e.value.limit) == ("wheel_speed", 2.7)
+    with pytest.raises(InfeasibleThrow, match="wheel_speed"):
+        check_throw(Throw(3.3, 0.0, 2.699, 0.0), paper, margin=1e-3)
+
+
+def test_braking_loads_the_most_loaded_wheel_to_the_fraction(paper):
+    """The braking deceleration makes the largest wheel ratio 0.9 (BRAKE_TRACTION_FRACTION);
+    braking moves load forward, so the rear wheels are the ones at 0.9."""
+    from planning.feasibility import BRAKE_TRACTION_FRACTION, brake_deceleration
+
+    b = brake_deceleration(paper)
+    ratios = paper.wheel_ratios(-b, None)
+    assert ratios.max() == pytest.approx(BRAKE_TRACTION_FRACTION, abs=1e-12)
+    assert int(np.argmax(ratios)) in (2, 3)
+    assert b == paper.brake_deceleration_m_s2
+
+
+def test_feasible_mask_agrees_with_the_planners_check(paper):
+    """With the load model, the footprint, the braking, a traction margin, an exact wheel-speed
+    limit and a side clearance, the vectorised mask accepts exactly what check_throw accepts."""
+    from planning.feasibility import feasible_mask
+
+    rng = np.random.default_rng(8)
+    n = 3000
+    x0 = rng.uniform(0.3, 4.0, n)
+    y0 = rng.uniform(-0.8, 0.8, n)
+    speed = rng.uniform(0.0, 3.0, n)
+    heading = rng.uniform(-0.3, 0.3, n)
+    kw = dict(margin=1e-3, side_clearance_m=1e-3, wheel_speed_margin=0.0)
+    mask = feasible_mask(x0, y0, speed, heading, paper, **kw)
+    bounds = set()
+    for k in range(n):
+        try:
+            check_throw(Throw(x0[k], y0[k], speed[k], heading[k]), paper, **kw)
+            accepted = True
+        except InfeasibleThrow as e:
+            accepted = False
+            bounds.add(e.bound)
+        assert mask[k] == accepted, (x0[k], y0[k], speed[k], heading[k])
+    assert 0.05 < mask.mean() < 0.9
+    assert {
+        "start_point_on_sheet",
+        "throw_point_on_sheet",
+        "stop_point_on_sheet",
+        "traction",
+    } <= bounds
