@@ -2,6 +2,13 @@
 
 Every segment maps times [s] to plain whole-body coordinates: base (x, y, psi) in the sheet frame
 and six arm angles, with their rates and accelerations (nine columns each).
+
+The dense check evaluates Pinocchio's RNEA at every sample: the planar joint's force gives the
+wheels' horizontal forces (least-norm split) and the joint's whole support wrench their loads
+(rigid chassis on four equal springs), :mod:`planning.wheels`; the base's footprint
+(:func:`planning.feasibility.base_footprint`) is placed at every sampled pose and measured
+against the side lines. Behind the bottom line nothing is checked (see
+:mod:`planning.feasibility`).
 """
 
 from __future__ import annotations
@@ -12,10 +19,10 @@ import numpy as np
 import pinocchio as pin
 
 from planning.retime import RetimedSegment
-from planning.wheels import wheel_force_sum
+from planning.wheels import wheel_force_sum, wheel_traction_ratios
 from robots.angles import a_from_angle_accelerations, q_from_angles, v_from_angle_rates
 from robots.model import STONE_FRAME
-from sim.params import GRAVITY
+from sim.params import GRAVITY, Sheet
 from sim.throw import Throw
 
 
@@ -68,7 +75,8 @@ class PlanCheck(NamedTuple):
     """A plan re-evaluated densely with Pinocchio. Ratios are largest |value| / limit.
 
     Attributes:
-        traction_ratio: Sum of the four wheel-force norms over F_m_h.
+        traction_ratio: The most loaded wheel's traction ratio, |f_i| / (mu N_i)
+            (:mod:`planning.wheels`); it bounds ``total_traction_ratio``.
         wheel_speed_ratio: Largest wheel rolling speed |v -+ psi' w/2| over v_mobile_max.
         joint_position_ratio: max |q - mid| / half-range over the bounded arm joints.
         joint_velocity_ratio: Arm joint speed over its URDF limit.
@@ -79,6 +87,9 @@ class PlanCheck(NamedTuple):
         max_stone_height_m: Largest |height| of the held stone's centre above the ice [m].
         min_stone_gap_m: Smallest separation along phi0, after the release, from the hand's
             stone point to the gliding stone's centre (>= 0: the hand never moves into it).
+        total_traction_ratio: Sum of the four wheel-force norms over F_m_h.
+        footprint_margin_m: Smallest distance [m] from the base's footprint (wheels and
+            chassis) to a side line over the whole plan; >= 0 while it stays on the sheet.
     """
 
     traction_ratio: float
@@ -91,6 +102,8 @@ class PlanCheck(NamedTuple):
     release_heading_error_rad: float
     max_stone_height_m: float
     min_stone_gap_m: float
+    total_traction_ratio: float
+    footprint_margin_m: float
 
     @property
     def max_ratio(self) -> float:
@@ -100,6 +113,13 @@ class PlanCheck(NamedTuple):
 
 def _wheel_force_sum(tau_base: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return wheel_force_sum(xy, tau_base[:, 0], tau_base[:, 1], tau_base[:, 2])
+
+
+def footprint_y(robot, pose: np.ndarray) -> np.ndarray:
+    """Sheet y [m] of the footprint corners at base poses (K, 3): shape (K, corners)."""
+    corners = robot.footprint_xy
+    c, s = np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3])
+    return pose[:, 1:2] + s * corners[:, 0] + c * corners[:, 1]
 
 
 class PartSamples(NamedTuple):
@@ -115,6 +135,8 @@ class PartSamples(NamedTuple):
         stone_xyz_m: The stone-centre frame (the held stone, or where the open hand would hold
             it) in the sheet frame [m], shape (K, 3).
         stone_velocity_m_s: Its velocity in the sheet frame [m/s], shape (K, 3).
+        wheel_traction_ratio: Each wheel's traction ratio |f_i| / (mu N_i), shape (K, 4).
+        footprint_y_m: Sheet y of the base's footprint corners [m], shape (K, corners).
     """
 
     t: np.ndarray
@@ -125,6 +147,8 @@ class PartSamples(NamedTuple):
     arm_torque_n_m: np.ndarray
     stone_xyz_m: np.ndarray
     stone_velocity_m_s: np.ndarray
+    wheel_traction_ratio: np.ndarray
+    footprint_y_m: np.ndarray
 
 
 def sample_part(robot, part, throw: Throw, ts) -> PartSamples:
@@ -147,7 +171,7 @@ def sample_part(robot, part, throw: Throw, ts) -> PartSamples:
     forward = rate[:, 0] * np.cos(pose[:, 2]) + rate[:, 1] * np.sin(pose[:, 2])
     w_half = 0.5 * spec.track_width_m
     wheel = np.column_stack([forward - w_half * rate[:, 2], forward + w_half * rate[:, 2]])
-    taus, stone_pts, stone_vel = [], [], []
+    taus, stone_pts, stone_vel, support = [], [], [], []
     for qi, vi, ai in zip(qs, vs, accs, strict=True):
         pin.forwardKinematics(model, data, qi, vi, ai)
         pin.updateFramePlacements(model, data)
@@ -166,7 +190,11 @@ def sample_part(robot, part, throw: Throw, ts) -> PartSamples:
             taus.append(pin.rnea(model, data, qi, vi, ai, fext))
         else:
             taus.append(pin.rnea(model, data, qi, vi, ai))
+        wrench = data.f[1]  # what the ice applies to the base, base axes at its origin
+        support.append(np.r_[wrench.linear, wrench.angular])
     tau = np.array(taus)
+    w = np.array(support).T
+    ratios = wheel_traction_ratios(robot.contacts_xy, tuple(w), robot.friction_coefficient)
     return PartSamples(
         ts,
         q,
@@ -176,6 +204,8 @@ def sample_part(robot, part, throw: Throw, ts) -> PartSamples:
         tau[:, 3:],
         np.array(stone_pts),
         np.array(stone_vel),
+        np.column_stack(ratios),
+        footprint_y(robot, pose),
     )
 
 
@@ -190,13 +220,15 @@ class LimitSeries(NamedTuple):
         segment: Index into ``names`` of the segment of each sample, shape (K,).
         names: Segment names, in time order.
         held: Whether the stone is held at each sample, shape (K,).
-        traction_ratio: Sum of the wheel-force norms over F_m_h, shape (K,).
+        traction_ratio: The most loaded wheel's traction ratio (:mod:`planning.wheels`),
+            shape (K,).
         wheel_speed_m_s: Left and right wheel rolling speeds in [m/s], shape (K, 2).
         arm_dq_rad_s: Arm joint velocities in [rad/s], shape (K, 6).
         torque_ratio: |arm joint torque| over its limit, shape (K, 6).
         stone_speed_m_s: Speed of the stone-centre frame (the held stone) in [m/s], shape (K,).
         wheel_speed_limit_m_s: v_mobile_max in [m/s].
         arm_velocity_limit_rad_s: Arm joint speed limits in [rad/s], shape (6,).
+        total_traction_ratio: Sum of the wheel-force norms over F_m_h, shape (K,).
     """
 
     t: np.ndarray
@@ -210,6 +242,7 @@ class LimitSeries(NamedTuple):
     stone_speed_m_s: np.ndarray
     wheel_speed_limit_m_s: float
     arm_velocity_limit_rad_s: np.ndarray
+    total_traction_ratio: np.ndarray
 
 
 def sample_series(robot, parts, throw: Throw, samples: int) -> LimitSeries:
@@ -221,20 +254,23 @@ def sample_series(robot, parts, throw: Throw, samples: int) -> LimitSeries:
         np.repeat(np.arange(len(parts)), samples),
         tuple(p.name for p in parts),
         np.repeat([p.held for p in parts], samples),
-        np.concatenate([s.traction_force_n for s in pieces]) / spec.traction_limit_n,
+        np.concatenate([np.max(s.wheel_traction_ratio, axis=1) for s in pieces]),
         np.vstack([s.wheel_speed_m_s for s in pieces]),
         np.vstack([s.arm_dq for s in pieces]),
         np.vstack([np.abs(s.arm_torque_n_m) for s in pieces]) / robot.arm_torque_limit,
         np.concatenate([np.hypot(*s.stone_velocity_m_s[:, :2].T) for s in pieces]),
         float(spec.max_wheel_speed_m_s),
         np.array(robot.arm_velocity_limit),
+        np.concatenate([s.traction_force_n for s in pieces]) / spec.traction_limit_n,
     )
 
 
-def check_segments(robot, parts, throw: Throw, samples: int) -> PlanCheck:
-    """Dense check of ``parts`` (see :class:`PlanCheck`); ``robot`` is a PlanningRobot."""
+def check_segments(robot, parts, throw: Throw, samples: int, sheet: Sheet) -> PlanCheck:
+    """Dense check of ``parts`` on ``sheet`` (see :class:`PlanCheck`); ``robot`` is a
+    PlanningRobot."""
     spec, stone = robot.spec, robot.stone
     ratios = np.zeros(5)
+    total, footprint = 0.0, 0.0
     stone_height, gaps = 0.0, [np.inf]
     e = np.array(throw.velocity) / max(throw.speed, 1e-300)
     release_xy: np.ndarray | None = None
@@ -245,8 +281,10 @@ def check_segments(robot, parts, throw: Throw, samples: int) -> PlanCheck:
         n = max(samples, 10 * len(part.sample_times()))
         ts = np.linspace(part.t0, part.t1, n)
         s = sample_part(robot, part, throw, ts)
+        total = max(total, float(np.max(s.traction_force_n)) / spec.traction_limit_n)
+        footprint = max(footprint, float(np.max(np.abs(s.footprint_y_m))))
         part_ratios = [
-            np.max(s.traction_force_n) / spec.traction_limit_n,
+            np.max(s.wheel_traction_ratio),
             np.max(np.abs(s.wheel_speed_m_s)) / spec.max_wheel_speed_m_s,
             np.max(np.abs(s.arm_q[:, bounded] - mid) / half),
             np.max(np.abs(s.arm_dq) / robot.arm_velocity_limit),
@@ -277,4 +315,6 @@ def check_segments(robot, parts, throw: Throw, samples: int) -> PlanCheck:
         float(abs(np.arctan2(np.sin(heading_err), np.cos(heading_err)))),
         stone_height,
         float(min(gaps)),
+        total,
+        sheet.half_width_m - footprint,
     )

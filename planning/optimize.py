@@ -1,48 +1,90 @@
 """Whole-body trajectory optimisation of the push, from rest at the start line to the release.
 
-Model. N intervals of equal length h = T / N, T free. Base: plain pose p = (x, y, psi) in the
-sheet frame with rates p' and accelerations p'' constant over each interval (exact double
-integrator, so the motion between knots is quadratic and :class:`robots.trajectory.Trajectory`'s
-Hermite sampling reproduces it). The base rolls without lateral slip: the lateral velocity
--x' sin psi + y' cos psi vanishes at every knot. Arm (``arm="free"``): six plain joint angles as
-double integrators, kept on the ice and in the gripper (stone centre at height 0 and handle frame
-level at every knot); ``arm="fixed"`` (default) holds the arm at the grasp configuration, the
-reduced model: the release needs the hand at rest relative to the base with the handle at
-l_b-h (eq 30), the arm's joint speeds add little, and the optimum of the free model keeps it
-there (the bench compares both).
+Frame and scaling. The push runs from the start-line state (eq 31) to the throw-line state
+(eq 30), both on one line of heading phi0, a distance d apart. The NLP is written in that line's
+frame (s along phi0 from the base's start, l to its left, theta = psi - phi0) and without units:
+lengths over d, speeds over U0, times over d / U0. Every throw then looks alike to the solver
+(the base goes from (0, 0, 0) at rest to (1, 0, 0) at unit speed), whatever its speed, length
+or heading; only the side lines (through phi0 and the start's y) and the wheel, traction and
+torque limits (through U0^2 / d) tell throws apart. Solutions are mapped back to the sheet frame
+exactly (a rotation and a scaling).
 
-Dynamics. Whole-body inverse dynamics of the composite model on the CasADi twin, the held
-stone's inertia as payload, the ice acting on the stone centre with its weight m g (up) and the
-sliding friction F_s_h against the push direction phi0 (from the start: conservative). The
-planar base joint's generalised force (Fx, Fy in base axes, Mz) is what the four wheels must
-transmit; it is split by the least-norm split: f_i = (Fx, Fy)/4 + Mz/(4 r^2) (-y_i, x_i), with
-(x_i, y_i) the contact points and r their common distance from the centre. Constraints, at both
-ends of every interval (the accelerations are piecewise constant):
+Model. N intervals of equal length h = T / N, T free. Base: pose (s, l, theta) with rates and
+accelerations constant over each interval (exact double integrator, so the motion between knots
+is quadratic and :class:`robots.trajectory.Trajectory`'s Hermite sampling reproduces it). The
+base rolls without lateral slip: the lateral velocity -s' sin theta + l' cos theta vanishes at
+every knot. Arm (``arm="free"``): six plain joint angles as double integrators, kept on the ice
+and in the gripper (stone centre at height 0 and handle frame level at every knot);
+``arm="fixed"`` (default) holds the arm at the grasp configuration, the reduced model: the
+release needs the hand at rest relative to the base with the handle at l_b-h (eq 30), the arm's
+joint speeds add little, and the optimum of the free model keeps it there.
 
-    sum_i |f_i| <= (1 - margin) F_m_h,         |tau_arm| <= (1 - margin) tau_max,
+Dynamics. Whole-body inverse dynamics of the composite model, the held stone's inertia as
+payload, the ice acting on the stone centre with its weight m g (up) and the sliding friction
+F_s_h against the push direction phi0 (from the start: conservative). With the arm fixed the
+robot is one rigid body, and the support wrench the ice applies through the wheels (Fx, Fy, Fz,
+Mx, My, Mz at the base origin, base axes) and the arm torques are exactly affine in the
+accelerations and the friction direction and quadratic in the base velocity: their
+coefficients come from Pinocchio's RNEA once, at build time. With the free arm the CasADi twin
+gives the planar force and the torques, and the vertical part (Fz, Mx, My) is taken at the grasp
+configuration (the arm stays close to it). The wheels' forces and loads follow
+:mod:`planning.wheels` (least-norm split; rigid chassis on four equal springs). Constraints, at
+the start of every interval and at the release (the accelerations are piecewise constant, and
+on a straight push nothing else changes the loads within an interval):
 
-and at every knot |v -+ psi' w/2| <= (1 - margin) v_max (wheel rolling speeds, v the forward
-speed), arm joints within their position and velocity limits.
+    |f_i|^2 <= ((1 - margin) mu N_i)^2 for each wheel,   |tau_arm| <= (1 - margin) tau_max,
+
+(the squared form is smooth where a wheel's force passes through zero, as it does when a slow
+push eases off before the release; N_i stays positive for any acceleration these allow, since
+a wheel's load changes far less per m/s^2 than its force), and at every knot between the two
+ends
+
+    |v -+ psi' w/2| <= (1 - margin) v_max    (wheel rolling speeds, v the forward speed),
+    |y_j| <= w_sheet / 2 - side_clearance    (every corner j of the base's footprint),
+    s' >= 0                                  (the base never backs up along the line),
+
+arm joints within their position and velocity limits. The end states are fixed;
+:meth:`planning.plan.ThrowPlanner.check` (:func:`planning.feasibility.check_throw` with the same
+traction margin and side clearance) checks them (wheel speed U0, footprint inside the side
+lines) and that the constant-acceleration straight push meets every constraint above, so every
+throw it accepts has a feasible point here. The margin covers what the yaw rate (a millirad
+heading change balances the loads) adds between the checked instants.
 
 Objective: w_T T + sum_k h (|p''_k|^2 + w_psi psi''_k^2 [+ w_q |q''_k|^2 + w_g |q_k - q_g|^2]):
-time plus effort; a pure minimum-time objective makes the base sprint at the traction limit.
+time plus effort; a pure minimum-time objective makes the base sprint at the traction limit. The
+solver sees it divided by w_T d / U0.
+
+Start. A cold solve starts from the optimum of the straight push alone. Without limits, with
+a(t) = alpha + beta t (least effort for given T, d and U0), J(T) = w_T T + (U0^3 / d) 4 (tau^2 -
+3 tau + 3) / tau^3 with tau = T U0 / d, minimal at (tau - 3)^2 / tau^4 = w_T d^2 / (4 U0^4)
+(:func:`straight_push_duration`). On the N intervals the least-effort accelerations are that
+line clipped to the straight push's traction limits (:func:`straight_push_profile`); a binding
+limit moves tau towards 2 (constant acceleration), found by a golden-section search. This start
+is the optimum but for the millirad of yaw, so Ipopt begins with a small barrier (mu = 1e-5)
+and no least-squares multiplier estimate: 4 iterations typically. A warm solve starts from a
+previous solution's primal and dual values; in the scaled variables a solution depends only on
+w_T d^2 / U0^4 and on U0^2 / (2 d a_max) (and on the side lines where those bind), so a throw
+close in these two numbers is a close start, whatever its speed or length.
 
 Solvers: Ipopt (default; exact Hessian, MUMPS) or fatrop (stage-wise structure), chosen by name.
-The NLP is built once; :meth:`PushOptimizer.solve` re-solves it for a new throw, warm-started
-from a previous solution's primal and dual values.
+The NLP is built once; :meth:`PushOptimizer.solve` re-solves it for a new throw.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from planning._checks import require_throw
+from planning.feasibility import RobotLimits, robot_limits
 from planning.states import LineState, push_length_m, start_line_state, throw_line_state
-from planning.wheels import wheel_force_sum
+from planning.wheels import wheel_forces, wheel_loads
+from robots.angles import q_from_angles
 from robots.casadi_twin import CasadiTwin
 from robots.errors import InvalidParameter, PlanningFailed
 from robots.ik import grasp_configuration
@@ -63,8 +105,10 @@ __all__ = [
 SOLVERS = ("ipopt", "fatrop")
 """Names accepted by ``OptimizerOptions.solver``."""
 
-_SQRT_EPS = 1e-6
-"""Smoothing [N^2] under the wheel-force norms: sqrt(|f|^2 + eps) >= |f|, conservative."""
+_PLANAR = [0, 1, 5]
+"""Rows of the planar joint's generalised force (Fx, Fy, Mz) in the rigid-body outputs."""
+_ROUND_OFF = 1e-9
+"""Coefficients [N, N m per unit] below this are Pinocchio's round-off of exact zeros."""
 
 
 @dataclass(frozen=True)
@@ -79,10 +123,15 @@ class OptimizerOptions:
         yaw_weight: w_psi, weight of the yaw acceleration in [m^2/rad^2].
         arm_weight: w_q, weight of arm joint accelerations (free arm).
         grasp_weight: w_g, pull towards the grasp configuration (free arm) in [1/(rad^2 s)].
+        margin: Relative margin kept from the traction, torque and wheel-speed limits; covers
+            the variation of the velocity terms between knots. The feasibility check keeps the
+            same from the traction limit. At most 1 / ``n_knots``: the constant-acceleration
+            push to any U0 <= v_max then meets the wheel-speed bound at every knot before the
+            release (at most U0 (N - 1) / N there).
+        side_clearance_m: Distance [m] the base's footprint keeps from the side lines at the
+            knots (the feasibility check keeps the same at the ends of the push and braking).
         yaw_rate_max_rad_s: Bound on the base yaw rate in [rad/s] (a box bound; the push runs
             straight along phi0, so it is inactive in practice).
-        margin: Relative margin kept from the traction, torque and wheel-speed limits; covers
-            the variation of the velocity terms between knots.
         tol: Solver tolerance.
         max_iter: Iteration limit.
     """
@@ -95,6 +144,7 @@ class OptimizerOptions:
     arm_weight: float = 0.01
     grasp_weight: float = 1.0
     margin: float = 1e-3
+    side_clearance_m: float = 1e-3
     yaw_rate_max_rad_s: float = 1.0
     tol: float = 1e-9
     max_iter: int = 200
@@ -106,8 +156,12 @@ class OptimizerOptions:
             raise InvalidParameter("arm", self.arm, "'fixed' or 'free'")
         if not 4 <= int(self.n_knots) <= 1000:
             raise InvalidParameter("n_knots", self.n_knots, "in [4, 1000]")
-        if not 0.0 <= self.margin < 0.5:
-            raise InvalidParameter("margin", self.margin, "in [0, 0.5)")
+        if not 0.0 <= self.margin <= 1.0 / int(self.n_knots):
+            raise InvalidParameter(
+                "margin", self.margin, f"in [0, 1 / n_knots = {1.0 / int(self.n_knots):g}]"
+            )
+        if not 0.0 <= self.side_clearance_m < 0.5:
+            raise InvalidParameter("side_clearance_m", self.side_clearance_m, "in [0, 0.5) m")
 
 
 @dataclass(frozen=True)
@@ -122,6 +176,8 @@ class SolverStats:
         solve_time_s: Wall time of the solve call in [s].
         objective: Final objective value.
         warm_started: Whether a previous solution seeded it.
+        after_failures: How many solves from other starts failed before this one (the
+            planner falls back from a failed warm start to a cold one).
     """
 
     solver: str
@@ -131,6 +187,7 @@ class SolverStats:
     solve_time_s: float
     objective: float
     warm_started: bool
+    after_failures: int = 0
 
     def as_dict(self) -> dict:
         """The CLI's ``solver`` object: ``success``, ``iterations``, ``solve_time_s`` and more."""
@@ -149,6 +206,7 @@ class PushSolution:
         arm_ddq: Arm accelerations per interval [rad/s^2], (N, 6).
         start_state, throw_state: The base states at the two lines (eq 31, eq 30).
         stats: Solver statistics.
+        throw: The throw it was solved for.
     """
 
     t: np.ndarray
@@ -161,6 +219,7 @@ class PushSolution:
     start_state: LineState
     throw_state: LineState
     stats: SolverStats
+    throw: Throw | None = None
     _primal: np.ndarray | None = field(repr=False, default=None)
     _dual_g: np.ndarray | None = field(repr=False, default=None)
     _dual_x: np.ndarray | None = field(repr=False, default=None)
@@ -191,6 +250,12 @@ class PlanningRobot:
         self.arm_velocity_limit = np.array(model.velocityLimit[self.arm_idx_v])
         self.arm_torque_limit = np.array(model.effortLimit[self.arm_idx_v])
         self.contacts_xy = spec.wheel_contact_points_in_base[:, :2]
+        self.limits: RobotLimits = robot_limits(spec, stone)
+        """Mass, limits, load model, footprint and braking of this robot and stone."""
+        self.footprint_xy = np.asarray(self.limits.footprint_m)
+        """Corners (K, 2) [m] of the base's footprint in the base frame."""
+        self.friction_coefficient = self.limits.friction_coefficient
+        """The wheels' mu = F_m_h / (M g)."""
 
     @property
     def mass_kg(self) -> float:
@@ -205,12 +270,33 @@ class PlanningRobot:
             parts += [lib.cos(a), lib.sin(a)] if self.arm_continuous[k] else [a]
         return ca.vertcat(*parts) if lib is ca else np.array(parts, dtype=float)
 
+    def rigid_outputs(self, v_local, a_local, fdir) -> np.ndarray:
+        """Support wrench (6) and arm torques (6) of the held robot, arm at the grasp.
 
-def _wheel_force_sum(robot: PlanningRobot, tau_base, lib=ca):
-    """sum_i |f_i| of the least-norm split (:mod:`planning.wheels`) of (Fx, Fy, Mz)."""
-    return wheel_force_sum(
-        robot.contacts_xy, tau_base[0], tau_base[1], tau_base[2], sqrt=lib.sqrt, eps=_SQRT_EPS
-    )
+        Args:
+            v_local: Base velocity (vx, vy, psi') in base axes.
+            a_local: Pinocchio's base acceleration (the planar joint's, base axes).
+            fdir: Direction (2) of the stone's motion in base axes (its friction opposes it);
+                zero for no friction.
+        """
+        model = self.held.model
+        data = model.createData()
+        q = q_from_angles(model, np.r_[0.0, 0.0, 0.0, self.grasp.arm_angles_rad])
+        v, a = np.zeros(model.nv), np.zeros(model.nv)
+        v[:3], a[:3] = v_local, a_local
+        frame = model.getFrameId(STONE_FRAME)
+        pin.framesForwardKinematics(model, data, q)
+        point = data.oMf[frame].translation.copy()
+        stone = self.stone
+        f = np.r_[-stone.friction_force_n * np.asarray(fdir, dtype=float), stone.mass_kg * GRAVITY]
+        joint = model.frames[frame].parentJoint
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        fext[joint] = data.oMi[joint].actInv(pin.Force(f, np.cross(point, f)))
+        tau = pin.rnea(model, data, q, v, a, fext)
+        support = data.f[1]
+        return np.r_[support.linear, support.angular, tau[3:]]
 
 
 def _local_rates(pose, rate, acc, lib=ca):
@@ -222,12 +308,106 @@ def _local_rates(pose, rate, acc, lib=ca):
     return (vx, vy, rate[2]), (ax, ay, acc[2])
 
 
+def straight_push_duration(d: float, u0: float, time_weight: float) -> float:
+    """The dimensionless duration tau = T U0 / d of the least-cost straight push (no limits).
+
+    Minimises w_T T + min over a(t) of the effort integral of a^2 (see the module docstring):
+    tau = (sqrt(1 + 12 k) - 1) / (2 k) with k = sqrt(w_T) d / (2 U0^2), between 0 and 3.
+
+    Args:
+        d: Push length [m].
+        u0: Release speed [m/s].
+        time_weight: w_T [1/s].
+    """
+    k = math.sqrt(time_weight) * d / (2.0 * u0 * u0)
+    return (math.sqrt(1.0 + 12.0 * k) - 1.0) / (2.0 * k) if k > 1e-12 else 3.0
+
+
+def _clipped_profile(tau: float, n: int, a_hi: float, a_lo: float) -> np.ndarray | None:
+    """The N scaled accelerations of least sum a_k^2 within [a_lo, a_hi] that reach unit speed
+    and unit distance in scaled time ``tau``, or None (none do, or the speed goes negative).
+
+    Stationarity makes them a clipped linear function of the knot, a_k = clip(l_1 + l_2 c_k);
+    (l_1, l_2) solve the two end conditions by semismooth Newton steps.
+    """
+    h = tau / n
+    c = (n - np.arange(n) - 0.5) * h  # d(end position) / d a_k = h c_k
+    free = np.ones(n, dtype=bool)
+    lam = np.zeros(2)
+    for _ in range(30):
+        # Newton step on the free knots: h sum a = 1 and h sum c a = 1 with a = l_1 + l_2 c
+        # there and clipped elsewhere
+        m, s1, s2 = np.count_nonzero(free), float(np.sum(c[free])), float(np.sum(c[free] ** 2))
+        fixed = np.clip(lam[0] + lam[1] * c, a_lo, a_hi)
+        fixed[free] = 0.0
+        r1, r2 = 1.0 / h - float(np.sum(fixed)), 1.0 / h - float(c @ fixed)
+        det = m * s2 - s1 * s1
+        if m < 2 or det <= 0.0:
+            return None
+        lam = np.array([(s2 * r1 - s1 * r2) / det, (m * r2 - s1 * r1) / det])
+        raw = lam[0] + lam[1] * c
+        now = (raw > a_lo) & (raw < a_hi)
+        if np.array_equal(now, free):
+            acc = np.clip(raw, a_lo, a_hi)
+            return acc if float(np.min(np.cumsum(acc))) >= -1e-12 else None
+        free = now
+    return None
+
+
+def straight_push_profile(
+    n: int, weight: float, a_hi: float, a_lo: float, tau_free: float
+) -> tuple[float, np.ndarray]:
+    """The straight push of least cost on N intervals, in scaled units (d = U0 = 1).
+
+    Minimises tau + (tau / N) sum_k a_k^2 / weight over the scaled duration tau and the
+    accelerations a_k in [a_lo, a_hi] that reach unit speed and distance without backing up.
+    Without limits the optimum is near ``tau_free``; a binding limit moves it towards the
+    constant acceleration (tau = 2), so a golden-section search runs between the two.
+
+    Args:
+        n: Number of intervals N.
+        weight: w_T d^2 / U0^4 (the time weight against the scaled effort).
+        a_hi: Largest scaled acceleration (the straight push's traction limit over U0^2 / d).
+        a_lo: Most negative scaled acceleration (idem, braking).
+        tau_free: The optimum without limits (:func:`straight_push_duration`).
+
+    Returns:
+        (tau, accelerations (N,)); the constant acceleration (tau = 2) if nothing better fits.
+    """
+
+    def cost(tau: float) -> float:
+        acc = _clipped_profile(tau, n, a_hi, a_lo)
+        return math.inf if acc is None else tau + tau / n * float(acc @ acc) / weight
+
+    free = _clipped_profile(tau_free, n, math.inf, -math.inf)
+    tau = tau_free
+    if free is None or float(np.min(free)) < a_lo or float(np.max(free)) > a_hi:
+        lo, hi = sorted((tau_free, 2.0))
+        golden = 0.5 * (math.sqrt(5.0) - 1.0)
+        a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
+        fa, fb = cost(a), cost(b)
+        for _ in range(12):
+            if fa <= fb:
+                hi, b, fb = b, a, fa
+                a = hi - golden * (hi - lo)
+                fa = cost(a)
+            else:
+                lo, a, fa = a, b, fb
+                b = lo + golden * (hi - lo)
+                fb = cost(b)
+        tau = min((fa, a), (fb, b), (cost(2.0), 2.0))[1]
+    acc = _clipped_profile(tau, n, a_hi, a_lo)
+    if acc is None:
+        return 2.0, np.full(n, 1.0)
+    return tau, acc
+
+
 class PushOptimizer:
     """The push NLP, built once for a robot, sheet and stone; solved per throw.
 
     Args:
-        robot: The planning robot (models, twin, grasp).
-        sheet: Sheet geometry (start line).
+        robot: The planning robot (models, twin, grasp, load model, footprint).
+        sheet: Sheet geometry (start line, side lines).
         options: Formulation and solver settings.
     """
 
@@ -240,86 +420,116 @@ class PushOptimizer:
         t0 = time.perf_counter()
         self.robot, self.sheet, self.options = robot, sheet, options
         self._free = options.arm == "free"
+        self._coefficients()
+        self._straight_limits()
         self._build()
         self.build_time_s = time.perf_counter() - t0
 
     # -- formulation -------------------------------------------------------------------------
-    def _dynamics_function(self) -> ca.Function:
-        """(v_local, a_local, arm q, dq, ddq, friction dir in base axes) -> tau (9,)."""
-        r, stone = self.robot, self.robot.stone
-        v, a = ca.SX.sym("v", 3), ca.SX.sym("a", 3)
-        fdir = ca.SX.sym("fdir", 2)
-        q: ca.SX | np.ndarray
-        dq: ca.SX | np.ndarray
-        ddq: ca.SX | np.ndarray
-        if self._free:
-            q, dq, ddq = ca.SX.sym("q", 6), ca.SX.sym("dq", 6), ca.SX.sym("ddq", 6)
-            arm_in = [q, dq, ddq]
-        else:
-            q, dq, ddq = r.grasp.arm_angles_rad, np.zeros(6), np.zeros(6)
-            arm_in = []
-        q13 = r.q_pinocchio([0.0, 0.0, 0.0], [q[i] for i in range(6)], ca)
-        v9 = ca.vertcat(v, dq)
-        a9 = ca.vertcat(a, ddq)
-        wrench = ca.vertcat(-stone.friction_force_n * fdir, stone.mass_kg * GRAVITY, 0, 0, 0)
-        tau = r.twin.rnea_with_wrenches(q13, v9, a9, wrench)
-        if self._free:
-            return ca.Function("push_dynamics", [v, a, *arm_in, fdir], [tau])
-        # Fixed arm: tau = tau0 + A a + F fdir + (v^T H_i v / 2)_i exactly (rigid body: affine in
-        # the accelerations and the wrench, quadratic in the velocities); use the coefficients.
-        zero3, zero2 = np.zeros(3), np.zeros(2)
-        full = ca.Function("rigid", [v, a, fdir], [tau])
-        tau0 = np.array(full(zero3, zero3, zero2)).ravel()
-        jac_a = np.array(ca.Function("ja", [v, a, fdir], [ca.jacobian(tau, a)])(0, 0, 0))
-        jac_f = np.array(ca.Function("jf", [v, a, fdir], [ca.jacobian(tau, fdir)])(0, 0, 0))
-        hess = [
-            np.array(ca.Function("h", [v, a, fdir], [ca.hessian(tau[i], v)[0]])(0, 0, 0))
-            for i in range(tau.shape[0])
-        ]
-        quad = ca.vertcat(*[0.5 * ca.mtimes([v.T, ca.DM(h), v]) for h in hess])
-        reduced = tau0 + ca.mtimes(ca.DM(jac_a), a) + ca.mtimes(ca.DM(jac_f), fdir - zero2) + quad
-        self._torque_rows = self._torque_bound_rows(tau0, jac_a, jac_f, np.array(hess))
-        return ca.Function("push_dynamics", [v, a, fdir], [reduced])
+    def _coefficients(self) -> None:
+        """Affine-plus-quadratic coefficients of the held robot's outputs (arm at the grasp).
 
-    def _torque_bound_rows(self, tau0, jac_a, jac_f, hess) -> np.ndarray:
+        out(v, a, f) = c0 + A a + F f + (v^T H_i v / 2)_i exactly (a rigid body), from RNEA.
+        """
+        r = self.robot
+        zero3, zero2 = np.zeros(3), np.zeros(2)
+        c0 = r.rigid_outputs(zero3, zero3, zero2)
+        eye3, eye2 = np.eye(3), np.eye(2)
+        jac_a = np.column_stack([r.rigid_outputs(zero3, e, zero2) - c0 for e in eye3])
+        jac_f = np.column_stack([r.rigid_outputs(zero3, zero3, e) - c0 for e in eye2])
+        diag = [2.0 * (r.rigid_outputs(e, zero3, zero2) - c0) for e in eye3]
+        hess = np.zeros((c0.size, 3, 3))
+        for i in range(3):
+            hess[:, i, i] = diag[i]
+            for j in range(i + 1, 3):
+                both = r.rigid_outputs(eye3[i] + eye3[j], zero3, zero2) - c0
+                hess[:, i, j] = hess[:, j, i] = both - 0.5 * (diag[i] + diag[j])
+        self._c0, self._jac_a, self._jac_f, self._hess = c0, jac_a, jac_f, hess
+        self._torque_rows = self._torque_bound_rows()
+
+    def _rigid(self, v, a, fdir, rows):
+        """The rigid-body outputs ``rows`` as a CasADi expression (round-off zeros dropped)."""
+
+        def dm(array):
+            array = np.where(np.abs(array) < _ROUND_OFF, 0.0, array)
+            return ca.sparsify(ca.DM(array))
+
+        quad = [0.5 * ca.mtimes([v.T, dm(self._hess[i]), v]) for i in rows]
+        return (
+            dm(self._c0[rows])
+            + ca.mtimes(dm(self._jac_a[rows]), a)
+            + ca.mtimes(dm(self._jac_f[rows]), fdir)
+            + ca.vertcat(*quad)
+        )
+
+    def _torque_bound_rows(self) -> np.ndarray:
         """Arm joints whose torque limit the traction and wheel-speed limits do not already imply.
 
-        With the arm fixed, eliminating the accelerations through the base rows (tau_b = tau0_b
+        With the arm fixed, eliminating the accelerations through the planar rows (tau_b = c0_b
         + A_b a + F_b f + q_b(v), G = A_a A_b^-1) gives
-        tau_a = tau0_a - G tau0_b + G tau_b + (F_a - G F_b) f + (q_a - G q_b)(v), where
-        |Fx|, |Fy| <= F_m_h, |Mz| <= r F_m_h (least-norm split), |f| <= 1, the lateral velocity
-        is 0, |v| <= v_max and |psi'| <= ``yaw_rate_max_rad_s``. A joint whose bound stays below its
-        (margin-reduced) limit cannot violate it; only the others get constraints.
+        tau_a = c0_a - G c0_b + G tau_b + (F_a - G F_b) f + (q_a - G q_b)(v), where
+        |Fx|, |Fy| <= F_m_h, |Mz| <= r F_m_h (the wheels' traction ratios <= 1 bound the sum of
+        their forces by F_m_h), |f| <= 1, the lateral velocity is 0, |v| <= v_max and
+        |psi'| <= ``yaw_rate_max_rad_s``. A joint whose bound stays below its (margin-reduced)
+        limit cannot violate it; only the others get constraints.
         """
         r, o = self.robot, self.options
-        g = jac_a[3:] @ np.linalg.inv(jac_a[:3])
+        base, arm = _PLANAR, slice(6, 12)
+        c0, jac_a, jac_f, hess = self._c0, self._jac_a, self._jac_f, self._hess
+        g = jac_a[arm] @ np.linalg.inv(jac_a[base])
         f_lim = r.spec.traction_limit_n
         radius = float(np.sqrt(np.mean(np.sum(r.contacts_xy**2, axis=1))))
         tau_b_max = np.array([f_lim, f_lim, radius * f_lim])
         v_max = np.array([r.spec.max_wheel_speed_m_s, 0.0, o.yaw_rate_max_rad_s])
-        h_red = hess[3:] - np.einsum("ij,jkl->ikl", g, hess[:3])
+        h_red = hess[arm] - np.einsum("ij,jkl->ikl", g, hess[base])
         bound = (
-            np.abs(tau0[3:] - g @ tau0[:3])
+            np.abs(c0[arm] - g @ c0[base])
             + np.abs(g) @ tau_b_max
-            + np.sum(np.abs(jac_f[3:] - g @ jac_f[:3]), axis=1)
+            + np.sum(np.abs(jac_f[arm] - g @ jac_f[base]), axis=1)
             + 0.5 * np.einsum("ikl,k,l->i", np.abs(h_red), v_max, v_max)
         )
         self.torque_bound_nm = bound
         return np.flatnonzero(bound > (1.0 - o.margin) * r.arm_torque_limit)
+
+    def _straight_limits(self) -> None:
+        """Largest acceleration and deceleration [m/s^2] of a straight push (the cold start's)."""
+        limits, stone = self.robot.limits, self.robot.stone
+        scale = 1.0 - self.options.margin
+        self.straight_accel_max_m_s2 = limits.acceleration_limit(stone, scale, 1.0)
+        self.straight_accel_min_m_s2 = -limits.acceleration_limit(stone, scale, -1.0)
+
+    def _dynamics_free(self):
+        """Free arm: (v_local, a_local, q, dq, ddq, fdir) -> planar force and arm torques (9)."""
+        r, stone = self.robot, self.robot.stone
+        v, a = ca.SX.sym("v", 3), ca.SX.sym("a", 3)
+        q, dq, ddq = ca.SX.sym("q", 6), ca.SX.sym("dq", 6), ca.SX.sym("ddq", 6)
+        fdir = ca.SX.sym("fdir", 2)
+        q13 = r.q_pinocchio([0.0, 0.0, 0.0], [q[i] for i in range(6)], ca)
+        wrench = ca.vertcat(-stone.friction_force_n * fdir, stone.mass_kg * GRAVITY, 0, 0, 0)
+        tau = r.twin.rnea_with_wrenches(q13, ca.vertcat(v, dq), ca.vertcat(a, ddq), wrench)
+        return ca.Function("push_dynamics", [v, a, q, dq, ddq, fdir], [tau])
 
     def _build(self) -> None:
         o, r = self.options, self.robot
         n, free = int(o.n_knots), self._free
         nxa = 12 if free else 0
         nx, nu = 6 + nxa + 1, 3 + (6 if free else 0)
-        self._torque_rows = np.arange(6)
-        dyn = self._dynamics_function()
-        p = ca.SX.sym("p", 5)  # phi0, x0, y0, vx0, vy0 (stone at release)
+        dyn_free = self._dynamics_free() if free else None
+        # parameters: push length d, release speed U0, heading phi0, base start y
+        p = ca.SX.sym("p", 4)
+        d, u0, phi, y_start = p[0], p[1], p[2], p[3]
+        t_unit = d / u0  # [s]
+        a_unit = u0 * u0 / d  # [m/s^2]
         grasp = r.grasp.arm_angles_rad
         w_half = 0.5 * r.spec.track_width_m
-        vmax = (1.0 - o.margin) * r.spec.max_wheel_speed_m_s
-        fmax = (1.0 - o.margin) * r.spec.traction_limit_n
-        taumax = (1.0 - o.margin) * r.arm_torque_limit
+        v_lim = r.spec.max_wheel_speed_m_s
+        scale = 1.0 - o.margin
+        grip = scale * r.friction_coefficient
+        f_ref = 0.25 * r.spec.traction_limit_n
+        taumax = scale * r.arm_torque_limit
+        y_lim = self.sheet.half_width_m - o.side_clearance_m
+        corners = r.footprint_xy
+        l_bh = r.spec.handle_distance_m
         stone_pos = r.twin.frame_placement(STONE_FRAME)
         handle_pos = r.twin.frame_placement(HANDLE_FRAME)
         stone_vel = r.twin.frame_velocity(STONE_FRAME)
@@ -332,58 +542,91 @@ class PushOptimizer:
             lbg.extend(np.broadcast_to(lo, expr.shape[0]).tolist())
             ubg.extend(np.broadcast_to(hi, expr.shape[0]).tolist())
 
-        def loads(pose, rate, acc, armx, armu):
+        def physical(xk, uk):
+            """Line-frame pose [m, m, rad], rates and accelerations, arm q, dq, ddq."""
+            pose = ca.vertcat(d * xk[0], d * xk[1], xk[2])
+            rate = ca.vertcat(u0 * xk[3], u0 * xk[4], xk[5] / t_unit)
+            acc = ca.vertcat(a_unit * uk[0], a_unit * uk[1], uk[2] / t_unit**2)
+            arm = (xk[6:12], xk[12:18] / t_unit, uk[3:9] / t_unit**2) if free else None
+            return pose, rate, acc, arm
+
+        def loads(xk, uk):
+            pose, rate, acc, arm = physical(xk, uk)
             v_loc, a_loc = _local_rates(pose, rate, acc)
-            dpsi = p[0] - pose[2]
-            fdir = ca.vertcat(ca.cos(dpsi), ca.sin(dpsi))
-            args = [ca.vertcat(*v_loc), ca.vertcat(*a_loc)]
-            if free:
-                args += [armx[:6], armx[6:], armu]
-            tau = dyn(*args, fdir)
-            add(_wheel_force_sum(r, tau[:3]), -np.inf, fmax)
+            fdir = ca.vertcat(ca.cos(pose[2]), -ca.sin(pose[2]))
+            v3, a3 = ca.vertcat(*v_loc), ca.vertcat(*a_loc)
             rows = self._torque_rows
+            if free:
+                assert dyn_free is not None and arm is not None
+                fz, mx, my = ca.vertsplit(self._rigid(v3, a3, fdir, [2, 3, 4]))
+                tau = dyn_free(v3, a3, *arm, fdir)
+                fx, fy, mz, arm_tau = tau[0], tau[1], tau[2], tau[3 + rows]
+            else:
+                out = self._rigid(v3, a3, fdir, list(range(6)) + list(6 + rows))
+                fx, fy, fz, mx, my, mz = ca.vertsplit(out[:6])
+                arm_tau = out[6:]
+            wx, wy = wheel_forces(r.contacts_xy, fx, fy, mz)
+            normal = wheel_loads(r.contacts_xy, fz, mx, my)
+            use = [
+                (fa * fa + fb * fb - (grip * nz) ** 2) / f_ref**2
+                for fa, fb, nz in zip(wx, wy, normal, strict=True)
+            ]
+            add(ca.vertcat(*use), -np.inf, 0.0)
             if rows.size:
-                add(tau[3 + rows], -taumax[rows], taumax[rows])
+                add(arm_tau / taumax[rows], -1.0, 1.0)
 
         for k in range(n + 1):
             xk = xs[k]
-            pose, rate, armx, big_t = xk[:3], xk[3:6], xk[6 : 6 + nxa], xk[nx - 1]
-            h = big_t / n
+            h = xk[nx - 1] / n
             if k < n:  # the gap first: fatrop's structure detection expects it at stage start
                 uk = ca.SX.sym(f"u{k}", nu)
                 us.append(uk)
-                acc, armu = uk[:3], uk[3:]
-                pose1, rate1 = pose + h * rate + 0.5 * h * h * acc, rate + h * acc
-                armx1 = armx
+                pose1 = xk[:3] + h * xk[3:6] + 0.5 * h * h * uk[:3]
+                rate1 = xk[3:6] + h * uk[:3]
+                arm1 = xk[6 : 6 + nxa]
                 if free:
-                    q1 = armx[:6] + h * armx[6:] + 0.5 * h * h * armu
-                    armx1 = ca.vertcat(q1, armx[6:] + h * armu)
-                add(xs[k + 1] - ca.vertcat(pose1, rate1, armx1, big_t), 0.0, 0.0)
-            c, s = ca.cos(pose[2]), ca.sin(pose[2])
-            forward = c * rate[0] + s * rate[1]
+                    q1 = xk[6:12] + h * xk[12:18] + 0.5 * h * h * uk[3:9]
+                    arm1 = ca.vertcat(q1, xk[12:18] + h * uk[3:9])
+                x1 = ca.vertcat(pose1, rate1, arm1, xk[nx - 1])
+                add(xs[k + 1] - x1, 0.0, 0.0)
             if 0 < k < n:
-                add(-s * rate[0] + c * rate[1], 0.0, 0.0)
-            if k > 0:
-                add(ca.vertcat(forward + w_half * rate[2], forward - w_half * rate[2]), -vmax, vmax)
+                theta = xk[2]
+                c, s = ca.cos(theta), ca.sin(theta)
+                add(-s * xk[3] + c * xk[4], 0.0, 0.0)
+                forward = u0 * (c * xk[3] + s * xk[4])
+                turn = w_half * xk[5] / t_unit
+                add(ca.vertcat(forward + turn, forward - turn) / v_lim, -scale, scale)
+                heading = phi + theta
+                ch, sh = ca.cos(heading), ca.sin(heading)
+                base_y = y_start + d * (ca.sin(phi) * xk[0] + ca.cos(phi) * xk[1])
+                ys = [base_y + sh * cx + ch * cy for cx, cy in corners]
+                add(ca.vertcat(*ys), -y_lim, y_lim)
             if free and k > 0:
-                q13 = r.q_pinocchio([0.0, 0.0, 0.0], [armx[i] for i in range(6)], ca)
+                q13 = r.q_pinocchio([0.0, 0.0, 0.0], [xk[6 + i] for i in range(6)], ca)
                 rot = handle_pos(q13)[1]
                 add(ca.vertcat(stone_pos(q13)[0][2], rot[0, 2], rot[1, 2]), 0.0, 0.0)
             if k == n:
                 if free:
-                    q13 = r.q_pinocchio(pose, [armx[i] for i in range(6)], ca)
+                    pose, rate, _, arm = physical(xk, ca.SX.zeros(nu))
+                    assert arm is not None
+                    q13 = r.q_pinocchio(pose, [xk[6 + i] for i in range(6)], ca)
                     v_loc, _ = _local_rates(pose, rate, ca.SX.zeros(3))
-                    vel = stone_vel(q13, ca.vertcat(*v_loc, armx[6:]))[0]
-                    add(ca.vertcat(stone_pos(q13)[0][:2] - p[1:3], vel[:2] - p[3:5]), 0.0, 0.0)
+                    vel = stone_vel(q13, ca.vertcat(*v_loc, arm[1]))[0]
+                    where = stone_pos(q13)[0][:2] - ca.vertcat(d + l_bh, 0.0)
+                    add(ca.vertcat(where / d, (vel[:2] - ca.vertcat(u0, 0.0)) / u0), 0.0, 0.0)
                 break
-            loads(pose, rate, acc, armx, armu)
-            loads(pose1, rate1, acc, armx1, armu)
-            objective += h * (acc[0] ** 2 + acc[1] ** 2 + o.yaw_weight * acc[2] ** 2)
+            loads(xk, uk)
+            if k == n - 1:  # the release, as a function of this stage (fatrop's structure)
+                loads(x1, uk)
+            _, _, acc, arm = physical(xk, uk)
+            effort = acc[0] ** 2 + acc[1] ** 2 + o.yaw_weight * acc[2] ** 2
             if free:
-                objective += h * (
-                    o.arm_weight * ca.sumsqr(armu) + o.grasp_weight * ca.sumsqr(armx[:6] - grasp)
+                assert arm is not None
+                effort += o.arm_weight * ca.sumsqr(arm[2]) + o.grasp_weight * ca.sumsqr(
+                    xk[6:12] - grasp
                 )
-        objective += o.time_weight * xs[-1][nx - 1]
+            objective += h * effort / o.time_weight
+        objective += xs[-1][nx - 1]
         w = []
         for k in range(n + 1):
             w.append(xs[k])
@@ -418,6 +661,9 @@ class PushOptimizer:
             "ipopt.tol": o.tol,
             "ipopt.max_iter": o.max_iter,
             "ipopt.linear_solver": "mumps",
+            # the cold start is the straight push's optimum: close, so a small barrier
+            "ipopt.mu_init": 1e-5,
+            "ipopt.constr_mult_init_max": 0.0,
         }
         if warm:
             opts.update(
@@ -441,52 +687,46 @@ class PushOptimizer:
     def _pack(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return np.concatenate([np.hstack([x[:-1], u]).ravel(), x[-1]])
 
-    def _bounds(self, start: LineState, end: LineState, throw: Throw):
+    def _bounds(self, t_unit: float):
         r, n, nx = self.robot, self._n, self._nx
         lo = np.full((n + 1, nx), -np.inf)
         hi = np.full((n + 1, nx), np.inf)
         if self._free:
             lo[:, 6:12], hi[:, 6:12] = r.arm_lower, r.arm_upper
-            lo[:, 12:18], hi[:, 12:18] = -r.arm_velocity_limit, r.arm_velocity_limit
-        lo[:, 5], hi[:, 5] = -self.options.yaw_rate_max_rad_s, self.options.yaw_rate_max_rad_s
-        lo[:, -1], hi[:, -1] = 0.1, 120.0
-        first = [start.x, start.y, start.heading, 0.0, 0.0, 0.0]
-        last = [
-            end.x,
-            end.y,
-            end.heading,
-            *(throw.speed * np.array(throw.velocity) / max(throw.speed, 1e-300)),
-            0.0,
-        ]
+            dq = r.arm_velocity_limit * t_unit
+            lo[:, 12:18], hi[:, 12:18] = -dq, dq
+        yaw = self.options.yaw_rate_max_rad_s * t_unit
+        lo[:, 5], hi[:, 5] = -yaw, yaw
+        lo[:, 3] = 0.0  # never backing up along the push line
+        lo[:, -1], hi[:, -1] = 0.1 / t_unit, 120.0 / t_unit
+        first = [0.0] * 6
         if self._free:
             first += list(r.grasp.arm_angles_rad) + [0.0] * 6
         lo[0, : len(first)] = hi[0, : len(first)] = first
-        lo[-1, :6] = hi[-1, :6] = last
+        lo[-1, :6] = hi[-1, :6] = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
         ulo = np.full((n, self._nu), -np.inf)
         return self._pack(lo, ulo), self._pack(hi, -ulo)
 
-    def _initial_guess(self, start: LineState, throw: Throw, d: float) -> np.ndarray:
-        """Straight-line push (arm at the grasp), the cold start: constant acceleration to U0
-        over time t1, then cruising at U0, with T = d / U0 + min(d / U0, 2.4 s^2/m U0) (close to
-        the optimum over 0.5-2.5 m/s) and t1 = 2 (T - d / U0)."""
-        n, nx, u0 = self._n, self._nx, throw.speed
-        big_t = min(d / u0 + min(d / u0, 2.4 * u0), 100.0)
-        t1 = min(max(2.0 * (big_t - d / u0), 1e-3), big_t)
-        a = u0 / t1
-        t = np.linspace(0.0, big_t, n + 1)
-        ramp = t < t1
-        dist = np.where(ramp, 0.5 * a * t * t, 0.5 * u0 * t1 + u0 * (t - t1))
-        speed = np.where(ramp, a * t, u0)
-        e = np.array([np.cos(throw.heading), np.sin(throw.heading)])
+    def _initial_guess(self, d: float, u0: float) -> np.ndarray:
+        """The straight push of least cost (see the module docstring), in the scaled variables."""
+        n, nx = self._n, self._nx
+        a_unit = u0 * u0 / d
+        tau, acc = straight_push_profile(
+            n,
+            self.options.time_weight * d * d / u0**4,
+            self.straight_accel_max_m_s2 / a_unit,
+            self.straight_accel_min_m_s2 / a_unit,
+            straight_push_duration(d, u0, self.options.time_weight),
+        )
+        h = tau / n
+        speed = np.concatenate([[0.0], h * np.cumsum(acc)])
+        dist = np.concatenate([[0.0], np.cumsum(h * speed[:-1] + 0.5 * h * h * acc)])
         x = np.zeros((n + 1, nx))
-        x[:, :2] = np.array([start.x, start.y]) + np.outer(dist, e)
-        x[:, 2] = throw.heading
-        x[:, 3:5] = np.outer(speed, e)
+        x[:, 0], x[:, 3], x[:, -1] = dist, speed, tau
         if self._free:
             x[:, 6:12] = self.robot.grasp.arm_angles_rad
-        x[:, -1] = big_t
         u = np.zeros((n, self._nu))
-        u[:, :2] = np.outer(np.where(t[:-1] < t1, a, 0.0), e)
+        u[:, 0] = acc
         return self._pack(x, u)
 
     def solve(self, throw: Throw, warm_start: PushSolution | None = None) -> PushSolution:
@@ -507,15 +747,17 @@ class PushOptimizer:
         l_bh = self.robot.spec.handle_distance_m
         start = start_line_state(throw, l_bh, self.sheet, self.robot.stone.radius_m)
         end = throw_line_state(throw, l_bh)
-        d = push_length_m(throw, self.sheet)
-        lbx, ubx = self._bounds(start, end, throw)
-        p = np.array([throw.heading, throw.x0, throw.y0, *throw.velocity])
+        d, u0 = push_length_m(throw, self.sheet), throw.speed
+        t_unit = d / u0
+        lbx, ubx = self._bounds(t_unit)
+        p = np.array([d, u0, throw.heading, start.y])
         args = dict(p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
         # fatrop's interior point has no warm-start option here: it always starts from the
-        # straight-line guess, which is already close (7-8 iterations).
+        # straight-push guess, which is already close.
         if (
             warm_start is not None
             and warm_start._primal is not None
+            and warm_start._primal.shape == lbx.shape
             and self.options.solver == "ipopt"
             and self._solver_warm is not None
         ):
@@ -527,7 +769,7 @@ class PushOptimizer:
             )
         else:
             solver = self._solver_cold
-            args.update(x0=self._initial_guess(start, throw, d))
+            args.update(x0=self._initial_guess(d, u0))
         t0 = time.perf_counter()
         result = solver(**args)
         elapsed = time.perf_counter() - t0
@@ -538,7 +780,7 @@ class PushOptimizer:
             str(st.get("return_status", "")),
             int(st.get("iter_count", -1)),
             elapsed,
-            float(result["f"]),
+            float(result["f"]) * self.options.time_weight * t_unit,
             solver is self._solver_warm,
         )
         if not stats.success:
@@ -548,25 +790,41 @@ class PushOptimizer:
                 {**st, "solve_time_s": elapsed},
             )
         w = np.array(result["x"]).ravel()
+        return self._solution(w, result, throw, start, end, stats)
+
+    def _solution(self, w, result, throw: Throw, start, end, stats) -> PushSolution:
+        """Map the scaled line-frame solution back to the sheet frame."""
         x, u = self._stage(w)
-        big_t = float(x[0, -1])
+        d = push_length_m(throw, self.sheet)
+        u0 = throw.speed
+        t_unit, a_unit = d / u0, u0 * u0 / d
+        c, s = math.cos(throw.heading), math.sin(throw.heading)
+        rot = np.array([[c, -s], [s, c]])
+        pose = np.column_stack(
+            [np.array([start.x, start.y]) + d * x[:, :2] @ rot.T, throw.heading + x[:, 2]]
+        )
+        rate = np.column_stack([u0 * x[:, 3:5] @ rot.T, x[:, 5] / t_unit])
+        acc = np.column_stack([a_unit * u[:, :2] @ rot.T, u[:, 2] / t_unit**2])
+        pose[-1] = [end.x, end.y, end.heading]  # the fixed end, without rounding
         grasp = self.robot.grasp.arm_angles_rad
         if self._free:
-            arm_q, arm_dq, arm_ddq = x[:, 6:12], x[:, 12:18], u[:, 3:9]
+            arm_q, arm_dq, arm_ddq = x[:, 6:12], x[:, 12:18] / t_unit, u[:, 3:9] / t_unit**2
         else:
             arm_q = np.tile(grasp, (self._n + 1, 1))
             arm_dq, arm_ddq = np.zeros_like(arm_q), np.zeros((self._n, 6))
+        big_t = float(x[0, -1]) * t_unit
         return PushSolution(
             t=np.linspace(0.0, big_t, self._n + 1),
-            base_pose=x[:, :3],
-            base_rate=x[:, 3:6],
-            base_acc=u[:, :3],
+            base_pose=pose,
+            base_rate=rate,
+            base_acc=acc,
             arm_q=arm_q,
             arm_dq=arm_dq,
             arm_ddq=arm_ddq,
             start_state=start,
             throw_state=end,
             stats=stats,
+            throw=throw,
             _primal=w,
             _dual_g=np.array(result["lam_g"]).ravel(),
             _dual_x=np.array(result["lam_x"]).ravel(),

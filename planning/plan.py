@@ -4,14 +4,28 @@
 (:mod:`planning.feasibility`), optimises the push (:mod:`planning.optimize`), then appends
 
 * braking: after the release the base decelerates straight along phi0 at a constant rate chosen
-  so that the wheel forces use ``BRAKE_TRACTION_FRACTION`` of the traction limit (arm held in the
-  grasp configuration, stone gone), until it stops; the stone glides on ahead, so the gap grows;
+  so that the most loaded wheel uses ``BRAKE_TRACTION_FRACTION`` of the traction its load
+  allows (:mod:`planning.wheels`; arm held in the grasp configuration, stone gone), until it
+  stops; the stone glides on ahead, so the gap grows;
 * retraction: with the base at rest, the arm lifts the open hand ``RETRACT_LIFT_M`` straight up
   from the handle through IK waypoints, retimed by TOPPRA under the URDF's velocity and torque
   limits and ``ARM_ACCELERATION_LIMIT_RAD_S2`` (the URDF gives no acceleration limit).
 
 :meth:`ThrowPlan.check` re-evaluates the plan from its segments, densely, with Pinocchio (not
-the optimiser's twin) and reports the largest ratio to every limit and the release errors.
+the optimiser's twin) and reports the largest ratio to every limit, the release errors and how
+far the base's footprint stays from the side lines.
+
+Every throw :func:`planning.feasibility.check_throw` accepts (with the optimiser's margin and
+side clearance, as :class:`ThrowPlanner` calls it) has a feasible push, and the planner keeps
+trying until it has solved it: a :class:`ThrowPlanner` remembers the pushes it solved and starts
+each new one from the solution of the nearest throw it has (warm start); if that fails, or there
+is none, it solves from the straight-push start (cold); if the cold solve fails too and a
+neighbour exists, from the neighbour. Only when all of them fail does it raise PlanningFailed.
+
+The robot stands on the sheet from start to stop: the feasibility check keeps its footprint
+within the side lines at the start, at the release and where the braking ends (the push and the
+braking are straight), the optimiser at every knot; behind the bottom line it stands partly at
+the start (see :mod:`planning.feasibility`).
 """
 
 from __future__ import annotations
@@ -35,14 +49,13 @@ from planning._segments import (
     check_segments,
     sample_series,
 )
-from planning.feasibility import RobotLimits, check_throw
+from planning.feasibility import BRAKE_TRACTION_FRACTION, check_throw
 from planning.optimize import OptimizerOptions, PlanningRobot, PushOptimizer, PushSolution
 from planning.plan_file import save_plan_file
 from planning.retime import JointLimits, RetimedSegment, retime_path
-from planning.states import LineState
-from planning.wheels import wheel_force_sum
+from planning.states import LineState, push_length_m
 from robots.angles import q_from_angles, v_from_angle_rates
-from robots.errors import InvalidParameter
+from robots.errors import InvalidParameter, PlanningFailed
 from robots.ik import solve_handle_ik
 from robots.model import STONE_FRAME, build_arm_model
 from robots.params import PAPER_ROBOT, RobotSpec
@@ -61,13 +74,16 @@ __all__ = [
     "ARM_ACCELERATION_LIMIT_RAD_S2",
 ]
 
-BRAKE_TRACTION_FRACTION = 0.9
-"""Fraction of the traction limit the constant braking deceleration uses."""
 RETRACT_LIFT_M = 0.15
 """Height in [m] the hand lifts above the handle after the release."""
 ARM_ACCELERATION_LIMIT_RAD_S2 = 2.0
 """Joint acceleration limit in [rad/s^2] for the arm's retimed motions (an assumption)."""
 _BRAKE_KNOTS = 20
+_NEIGHBOUR_SCALES = np.array([1.0, 0.1])
+"""Scales of the two numbers the scaled push problem depends on (:mod:`planning.optimize`):
+ln(w_T d^2 / U0^4), the time weight against the effort, and U0^2 / (2 d a_max), the share of
+the straight push's acceleration limit a constant acceleration uses. The planner warm-starts
+from the solved throw nearest in these."""
 DEFAULT_OPTIONS = OptimizerOptions()
 """The optimiser settings :func:`plan_throw` uses unless told otherwise."""
 
@@ -111,8 +127,10 @@ class ThrowPlan:
         return self.push.stats
 
     def check(self, samples_per_segment: int = 2000) -> PlanCheck:
-        """Re-sample every segment densely and report limit ratios and release errors."""
-        return check_segments(self._planner.robot, self._parts, self.throw, samples_per_segment)
+        """Re-sample every segment densely and report limit ratios, release errors and the
+        footprint's margin to the side lines."""
+        p = self._planner
+        return check_segments(p.robot, self._parts, self.throw, samples_per_segment, p.sheet)
 
     def series(
         self, samples_per_segment: int = 400, approach: RetimedSegment | None = None
@@ -203,11 +221,16 @@ class ThrowPlan:
 class ThrowPlanner:
     """Builds the push optimiser once and plans throws with it.
 
+    The planner keeps the last ``memory`` pushes it solved; a new throw starts from the nearest
+    of them (in the two numbers the scaled push problem depends on, see ``_NEIGHBOUR_SCALES``),
+    falling back to a cold start if that warm start fails.
+
     Args:
         spec: Platform parameters.
         sheet: Sheet geometry.
         stone: Stone parameters.
         options: Optimiser settings.
+        memory: How many solved pushes to keep for warm starts (0: always solve cold).
     """
 
     def __init__(
@@ -216,21 +239,99 @@ class ThrowPlanner:
         sheet: Sheet = PAPER_SHEET,
         stone: Stone = PAPER_STONE,
         options: OptimizerOptions = DEFAULT_OPTIONS,
+        memory: int = 256,
     ):
         self.robot = PlanningRobot(spec, stone)
         self.sheet, self.options = sheet, options
         self.optimizer = PushOptimizer(self.robot, sheet, options)
-        self.limits = RobotLimits(
-            self.robot.mass_kg,
-            spec.handle_distance_m,
-            spec.max_wheel_speed_m_s,
-            spec.traction_limit_n,
-        )
+        self.limits = self.robot.limits
         self.arm = build_arm_model(spec, payload=None, geometry=False)
         self.arm_data = self.arm.model.createData()
         self.arm_limits = JointLimits.from_model(self.arm.model, ARM_ACCELERATION_LIMIT_RAD_S2)
         self._retract = self._retract_path()
-        self._brake_rate = self._brake_deceleration()
+        self._brake_rate = float(self.limits.brake_deceleration_m_s2 or 0.0)
+        if int(memory) < 0:
+            raise InvalidParameter("memory", memory, ">= 0")
+        self.memory = int(memory)
+        self._solved: list[tuple[np.ndarray, PushSolution]] = []
+
+    def check(self, throw: Throw):
+        """:func:`planning.feasibility.check_throw` with the optimiser's traction margin and side
+        clearance (the wheel-speed limit exactly: see :mod:`planning.feasibility`).
+
+        Returns:
+            The throw's :class:`~planning.feasibility.PushRequirements`.
+
+        Raises:
+            InfeasibleThrow: for the first violated bound.
+        """
+        o = self.options
+        return check_throw(
+            throw,
+            self.limits,
+            self.sheet,
+            self.robot.stone,
+            margin=o.margin,
+            side_clearance_m=o.side_clearance_m,
+            wheel_speed_margin=0.0,
+        )
+
+    def _features(self, throw: Throw) -> np.ndarray:
+        d, u0 = push_length_m(throw, self.sheet), throw.speed
+        weight = np.log(self.options.time_weight * d * d / u0**4)
+        share = u0 * u0 / (2.0 * d * self.optimizer.straight_accel_max_m_s2)
+        return np.array([weight, share]) / _NEIGHBOUR_SCALES
+
+    def nearest_solved(self, throw: Throw) -> PushSolution | None:
+        """The remembered push whose throw is nearest to ``throw`` (None if none is)."""
+        if not self._solved:
+            return None
+        z = self._features(throw)
+        distances = [float(np.sum((f - z) ** 2)) for f, _ in self._solved]
+        return self._solved[int(np.argmin(distances))][1]
+
+    def _remember(self, throw: Throw, push: PushSolution) -> None:
+        if self.memory == 0:
+            return
+        self._solved.append((self._features(throw), push))
+        del self._solved[: max(0, len(self._solved) - self.memory)]
+
+    def solve_push(
+        self, throw: Throw, warm_start: ThrowPlan | PushSolution | None = None
+    ) -> PushSolution:
+        """Optimise the push of an accepted throw: warm, then cold, then from the neighbour.
+
+        Args:
+            throw: A throw that passed :meth:`check`.
+            warm_start: The solution to start from; None for the nearest remembered one.
+
+        Raises:
+            PlanningFailed: if every start fails (the last solver statistics attached).
+        """
+        if isinstance(warm_start, ThrowPlan):
+            warm_start = warm_start.push
+        nearest = self.nearest_solved(throw)
+        first = warm_start if warm_start is not None else nearest
+        starts: list[PushSolution | None] = [first, None] if first is not None else [None]
+        if nearest is not None and nearest is not first:
+            starts.append(nearest)
+        failures: list[PlanningFailed] = []
+        for start in starts:
+            try:
+                push = self.optimizer.solve(throw, warm_start=start)
+            except PlanningFailed as e:
+                failures.append(e)
+                continue
+            if failures:
+                push = dataclasses.replace(
+                    push, stats=dataclasses.replace(push.stats, after_failures=len(failures))
+                )
+            self._remember(throw, push)
+            return push
+        last = failures[-1]
+        raise PlanningFailed(
+            f"{last} (and {len(failures) - 1} other start(s) failed)", last.stats
+        ) from last
 
     def _retract_path(self) -> RetimedSegment:
         grasp = self.robot.grasp.arm_angles_rad
@@ -242,26 +343,12 @@ class ThrowPlanner:
             waypoints.append(seed)
         return retime_path(np.array(waypoints), self.arm.model, self.arm_data, self.arm_limits)
 
-    def _brake_deceleration(self) -> float:
-        """Constant deceleration [m/s^2] using BRAKE_TRACTION_FRACTION of the traction limit."""
-        model = self.robot.empty.model
-        plain = np.r_[0.0, 0.0, 0.0, self.robot.grasp.arm_angles_rad]
-        q = q_from_angles(model, plain)
-        data = model.createData()
-        a = np.zeros(model.nv)
-        a[0] = -1.0
-        g = pin.rnea(model, data, q, np.zeros(model.nv), np.zeros(model.nv))
-        tau = pin.rnea(model, data, q, np.zeros(model.nv), a) - g
-        per_unit = wheel_force_sum(self.robot.contacts_xy, tau[0], tau[1], tau[2])
-        return BRAKE_TRACTION_FRACTION * self.robot.spec.traction_limit_n / per_unit
-
     def plan(self, throw: Throw, warm_start: ThrowPlan | PushSolution | None = None) -> ThrowPlan:
-        """Plan ``throw`` (see :func:`plan_throw`)."""
+        """Plan ``throw`` (see :func:`plan_throw`); without ``warm_start`` the push starts from
+        the nearest remembered solution, if any (see the class docstring)."""
         throw = require_throw(throw)
-        check_throw(throw, self.limits, self.sheet, self.robot.stone)
-        if isinstance(warm_start, ThrowPlan):
-            warm_start = warm_start.push
-        push = self.optimizer.solve(throw, warm_start=warm_start)
+        self.check(throw)
+        push = self.solve_push(throw, warm_start)
         grasp = self.robot.grasp.arm_angles_rad
         t_rel = float(push.t[-1])
         push_seg = KnotSegment(
@@ -366,12 +453,14 @@ def plan_throw(
 ) -> ThrowPlan:
     """Plan the whole-body throw that releases the stone in the state ``throw``.
 
-    The planner for (spec, sheet, stone, options) is built on first use (about a second) and
-    reused. Pass a previous plan as ``warm_start`` to re-solve from it.
+    The planner for (spec, sheet, stone, options) is built on first use (about two seconds) and
+    reused; it starts each push from the nearest throw it solved before (or cold), unless a
+    previous plan is passed as ``warm_start``; a failed warm start falls back to a cold solve
+    (see :class:`ThrowPlanner`).
 
     Raises:
-        InfeasibleThrow: if a necessary condition fails (the bound is named).
-        PlanningFailed: if the optimiser does not converge.
+        InfeasibleThrow: if a condition of :meth:`ThrowPlanner.check` fails (the bound is named).
+        PlanningFailed: if the optimiser converges from no start.
         RetimingFailed: if the arm retraction cannot be retimed.
     """
     throw = require_throw(throw)

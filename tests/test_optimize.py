@@ -17,8 +17,8 @@ RATIO_TOL = 1e-6
 FEASIBLE = [
     Throw(3.3, 0.0, 1.0, 0.0),
     Throw(3.3, 0.05, 1.2, 0.02),
-    Throw(3.3, -0.3, 0.6, 0.08),
-    Throw(3.3, 0.4, 1.6, -0.1),
+    Throw(3.3, -0.3, 0.6, 0.05),
+    Throw(3.3, 0.25, 1.6, -0.05),
     Throw(3.3, 0.0, 2.4, 0.0),
 ]
 
@@ -95,22 +95,47 @@ def test_infeasible_throws_raise_with_the_bound(planner, throw, bound):
 
 
 def test_traction_limit_raises_traction(planner):
-    """With a 1 m push (release at x0 = 1.6) U0 = 2.0 m/s needs (M + m) 2 + 0.3 > 50 N."""
+    """With a 1 m push (release at x0 = 1.6) U0 = 2.0 m/s needs a total (M + m) 2 + 0.3 N, more
+    than even the equal-load limit of 50 N: refused as 'traction' with that total."""
     with pytest.raises(InfeasibleThrow) as e:
         planner.plan(Throw(1.6, 0.0, 2.0, 0.0))
     assert e.value.bound == "traction"
     assert e.value.value == pytest.approx((planner.robot.mass_kg + 4.0) * 2.0 + 0.3, rel=1e-9)
+    assert e.value.limit < 50.0
+
+
+def _straight_speed(planner, d, ratio):
+    """U0 of a straight push of length d whose constant acceleration loads the most loaded
+    wheel to ``ratio`` of its grip."""
+    from scipy.optimize import brentq
+
+    stone = planner.robot.stone
+    a = brentq(lambda a: planner.limits.wheel_ratios(a, stone).max() - ratio, 0.0, 10.0)
+    return math.sqrt(2 * d * a)
 
 
 def test_near_traction_limit_plan_stays_within(planner):
-    """A throw needing 95 % of the traction limit at constant acceleration is planned within
-    the limit (dense ratio <= 1 + 1e-6)."""
+    """A throw whose constant-acceleration push needs 95 % of the grip of its most loaded wheel
+    is planned within the limit (dense ratio <= 1 + 1e-6)."""
+    d = 1.2
+    plan = planner.plan(Throw(0.6 + d, 0.0, _straight_speed(planner, d, 0.95), 0.0))
+    check = plan.check()
+    assert 0.9 < check.traction_ratio <= 1.0 + RATIO_TOL
+    assert check.total_traction_ratio <= check.traction_ratio
+
+
+def test_equal_share_limit_is_refused_where_the_rear_wheels_slip(planner):
+    """95 % of F_m_h as the total force, which the equal-load model allowed, asks the rear
+    wheels (lighter: the centre of mass is ahead of the base centre) for more than their
+    grip: refused as 'traction', the limit being the total their load allows (< 50 N)."""
     d = 1.2
     m = planner.robot.mass_kg + 4.0
     speed = math.sqrt(2 * d * (0.95 * 50.0 - 0.3) / m)
-    plan = planner.plan(Throw(0.6 + d, 0.0, speed, 0.0))
-    check = plan.check()
-    assert 0.9 < check.traction_ratio <= 1.0 + RATIO_TOL
+    with pytest.raises(InfeasibleThrow) as e:
+        planner.plan(Throw(0.6 + d, 0.0, speed, 0.0))
+    assert e.value.bound == "traction" and "rear" in str(e.value)
+    assert e.value.value == pytest.approx(0.95 * 50.0, rel=1e-9)
+    assert 40.0 < e.value.limit < 0.95 * 50.0
 
 
 def test_saved_plan_loads_back(plans, tmp_path):
