@@ -23,6 +23,9 @@ demo: $(STAMP)
 # whole run even if a test hangs where no signal reaches Python (inside a C extension).
 test: $(STAMP)
 	$(VENV)/bin/lint-imports
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 	timeout -k 30 1800 $(PY) -m pytest
 
 bench: $(STAMP)
@@ -37,4 +40,4 @@ format: $(STAMP)
 	$(VENV)/bin/ruff check --fix .
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis *.egg-info
+	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

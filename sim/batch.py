@@ -157,14 +157,17 @@ def run_lanes(
     radius, e = stone.radius_m, stone.restitution
     side_level, back_level = sheet.half_width_m - radius, sheet.back_line_m + radius
     bottom_level = radius  # -x = r: the stone is wholly behind the bottom line x = 0 beyond it
-    lanes = np.arange(n)
-    p, v = final_xy.copy(), np.array(velocity, dtype=float)
-    live, t, c = in_play.copy(), clock.copy(), hits.copy()
+    lanes: NDArray = np.arange(n)
+    p: NDArray = final_xy.copy()
+    v: NDArray = np.array(velocity, dtype=float)
+    live: NDArray = in_play.copy()
+    t: NDArray = clock.copy()
+    c: NDArray = hits.copy()
     work: NDArray = np.zeros(n, dtype=np.int64)  # units of cluster-impact work of each lane
     # Contact predictions are absolute times, kept until a stone of the pair changes state
     # (an impact, coming to rest, leaving play): the glides they were computed from still hold.
-    predicted = np.full((n, first.size), np.inf)
-    stale = np.ones((n, first.size), dtype=bool)
+    predicted: NDArray = np.full((n, first.size), np.inf)
+    stale: NDArray = np.ones((n, first.size), dtype=bool)
     steps = 0
     while lanes.size:
         moving = live & ((v[..., 0] != 0.0) | (v[..., 1] != 0.0))

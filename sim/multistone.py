@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -96,7 +96,7 @@ class OutEvent(NamedTuple):
     """
 
     time_s: float
-    index: int
+    index: int  # type: ignore[assignment]  # the stone's index (shadows tuple.index)
     position_xy: tuple[float, float]
     line: str
 
@@ -142,7 +142,7 @@ class SimulationResult:
             raise InvalidParameter("times", times, "finite times >= 0 [s]")
         if not isinstance(limit, str) or limit not in ("after", "before"):
             raise InvalidParameter("limit", limit, "'after' or 'before'")
-        side = "right" if limit == "after" else "left"
+        side: Literal["left", "right"] = "right" if limit == "after" else "left"
         # After the last event every stone is at rest (or out): the state no longer changes, so
         # later times are taken at that event (a huge time would only overflow the glide).
         t = np.minimum(t, self.event_times_s[-1])

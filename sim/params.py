@@ -90,7 +90,8 @@ class Sheet:
     throw_line_m: float
     house_center_m: float
     house_radius_m: float
-    back_line_m: float | None = None
+    # None (the default) stands for the sheet's far end; __post_init__ makes it a float.
+    back_line_m: float = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.back_line_m is None:
