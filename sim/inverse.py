@@ -184,13 +184,43 @@ def aim_hit(
     """
     if not isinstance(solution, str) or solution not in ("auto", "paper", "other"):
         raise InvalidParameter("solution", solution, "one of 'auto', 'paper', 'other'")
+    x0_m, p2, g, travel, others = _hit_inputs(
+        struck_xy, thrown_goal_xy, struck_travel, x0, others_xy, sheet, stone
+    )
+    candidates, paper_index = _hit_candidates(p2, g, travel, stone)
+    v2 = math.sqrt(2.0 * stone.deceleration_m_s2 * travel)
+    feasible, reasons = [], []
+    for index, (p1, n, v1, u, v0) in enumerate(candidates):
+        branch = "paper" if index == paper_index else "other"
+        throw_or_reason = _hit_throw(p1, n, u, v0, p2, g, travel, x0_m, others, sheet, stone)
+        if isinstance(throw_or_reason, str):
+            reasons.append(f"{branch}: {throw_or_reason}")
+            continue
+        order = 0 if branch == "paper" else 1
+        feasible.append((throw_or_reason.speed, order, branch, throw_or_reason, p1, v1))
+    if solution != "auto":
+        feasible = [f for f in feasible if f[2] == solution]
+    if not feasible:
+        blocked_only = reasons and all("blocked" in reason for reason in reasons)
+        raise UnreachableTarget(
+            "blocked" if blocked_only else "no_feasible_branch",
+            "no throw makes this hit: " + "; ".join(reasons or [f"branch {solution!r} infeasible"]),
+        )
+    feasible.sort(key=lambda f: (f[0], f[1]))
+    _, _, branch, throw, p1, v1 = feasible[0]
+    alternative = feasible[1][3] if len(feasible) > 1 else None
+    return HitSolution(throw, (float(p1[0]), float(p1[1])), v1, v2, branch, alternative)
+
+
+def _hit_inputs(struck_xy, thrown_goal_xy, struck_travel, x0, others_xy, sheet, stone):
+    """aim_hit's inputs checked: (x0 [m], p2, goal, travel D [m], other stones (K, 2))."""
     require_sheet(sheet)
     require_stone(stone)
     if stone.restitution != 1.0:
         raise InvalidParameter(
             "restitution", stone.restitution, "== 1 (eq 21-29 assume a perfectly elastic impact)"
         )
-    x0 = sheet.throw_line_m if x0 is None else real("x0", x0)
+    x0_m = sheet.throw_line_m if x0 is None else real("x0", x0)
     p2 = np.array(_pair("struck", struck_xy))
     g = np.array(_pair("thrown goal", thrown_goal_xy))
     travel = positive("struck_travel", real("struck_travel", struck_travel))
@@ -204,7 +234,12 @@ def aim_hit(
     others = as_points("others_xy", others_xy)
     for k, (ox, oy) in enumerate(others):
         check_in_play(f"other stone {k}", ox, oy, sheet, stone)
+    return x0_m, p2, g, travel, others
 
+
+def _hit_candidates(p2, g, travel: float, stone: Stone):
+    """The two contact geometries (eq 21): for each, (p1, n, V_1, u, |v_in|), and the index of
+    the paper's branch (eq 28: the line of centres left of the incoming path)."""
     r2 = 2.0 * stone.radius_m
     a = stone.deceleration_m_s2
     c = g - p2
@@ -217,11 +252,9 @@ def aim_hit(
         )
     c_hat = c / dist
     c_perp = np.array([-c_hat[1], c_hat[0]])
-    along = -r2 / dist
-    along = max(along, -1.0)
+    along = max(-r2 / dist, -1.0)
     across = math.sqrt(max(1.0 - along * along, 0.0))
     v2 = math.sqrt(2.0 * a * travel)
-
     candidates = []
     for sign in (+1.0, -1.0):
         n = along * c_hat + sign * across * c_perp
@@ -232,49 +265,24 @@ def aim_hit(
         t = to_goal / d1 if d1 > 0.0 else np.zeros(2)
         v_in = v1 * t + v2 * n
         v0 = float(np.linalg.norm(v_in))
-        u = v_in / v0
-        candidates.append((p1, n, v1, u, v0))
-    # Eq 28, phi_0 = phi_2 - arctan(V_1 / V_2), puts the line of centres to the left of the
-    # incoming path (the stone is struck on its left): that branch is the paper's.
+        candidates.append((p1, n, v1, v_in / v0, v0))
     crosses = [u[0] * n[1] - u[1] * n[0] for (_p1, n, _v1, u, _v0) in candidates]
-    paper_index = 0 if crosses[0] >= crosses[1] else 1
+    return candidates, 0 if crosses[0] >= crosses[1] else 1
 
-    feasible, reasons = [], []
-    for index, (p1, n, v1, u, v0) in enumerate(candidates):
-        branch = "paper" if index == paper_index else "other"
-        if u[0] <= 1e-12 or p1[0] <= x0:
-            reasons.append(
-                f"{branch}: the approach does not come from the release line x = {x0:g} m"
-            )
-            continue
-        s = (p1[0] - x0) / u[0]
-        y0 = p1[1] - s * u[1]
-        r = stone.radius_m
-        if not abs(y0) < sheet.half_width_m - r:
-            reasons.append(f"{branch}: release y0 = {y0:.4g} m is off the sheet")
-            continue
-        release = np.array([x0, y0])
-        struck_goal = p2 + travel * n
-        paths = ((release, p1), (p1, g), (p2, struck_goal))
-        blocked = len(others) and any(
-            np.any(_segment_clearance(p, q, others) < r2) for p, q in paths
-        )
-        if blocked:
-            reasons.append(f"{branch}: a path is blocked by another stone")
-            continue
-        u0 = math.sqrt(v0 * v0 + 2.0 * a * s)
-        throw = Throw(x0, y0, u0, math.atan2(u[1], u[0]))
-        feasible.append((u0, 0 if branch == "paper" else 1, branch, throw, p1, v1))
 
-    if solution != "auto":
-        feasible = [f for f in feasible if f[2] == solution]
-    if not feasible:
-        blocked_only = reasons and all("blocked" in reason for reason in reasons)
-        raise UnreachableTarget(
-            "blocked" if blocked_only else "no_feasible_branch",
-            "no throw makes this hit: " + "; ".join(reasons or [f"branch {solution!r} infeasible"]),
-        )
-    feasible.sort(key=lambda f: (f[0], f[1]))
-    _, _, branch, throw, p1, v1 = feasible[0]
-    alternative = feasible[1][3] if len(feasible) > 1 else None
-    return HitSolution(throw, (float(p1[0]), float(p1[1])), v1, v2, branch, alternative)
+def _hit_throw(p1, n, u, v0, p2, g, travel, x0, others, sheet: Sheet, stone: Stone):
+    """The throw of one contact geometry, or why it cannot be made (a str): it must come from
+    the release line, be released on the sheet, and pass clear of the other stones."""
+    if u[0] <= 1e-12 or p1[0] <= x0:
+        return f"the approach does not come from the release line x = {x0:g} m"
+    s = (p1[0] - x0) / u[0]
+    y0 = p1[1] - s * u[1]
+    if not abs(y0) < sheet.half_width_m - stone.radius_m:
+        return f"release y0 = {y0:.4g} m is off the sheet"
+    release = np.array([x0, y0])
+    paths = ((release, p1), (p1, g), (p2, p2 + travel * n))
+    r2 = 2.0 * stone.radius_m
+    if len(others) and any(np.any(_segment_clearance(p, q, others) < r2) for p, q in paths):
+        return "a path is blocked by another stone"
+    u0 = math.sqrt(v0 * v0 + 2.0 * stone.deceleration_m_s2 * s)
+    return Throw(x0, y0, u0, math.atan2(u[1], u[0]))
