@@ -361,6 +361,35 @@ def best_shot(
             (raised before anything is simulated).
         InfeasibleThrow: no throw of the search range passes the robot's conditions.
     """
+    problem, rng = _search_problem(layout, options, robot, sheet, stone)
+    pool, expected, objective, evaluated = _search(problem, rng)
+    order = np.argsort(-objective, kind="stable")[: max(options.refine_keep, 1)]
+    order = order[np.isfinite(objective[order])]
+    if not order.size:
+        raise InfeasibleThrow(
+            "robot_feasible_throws", 0, 1, "no throw of the search range passes the robot's limits"
+        )
+    best = pool[order]
+    nominal = _nominal_scores(best, problem)
+    y0, speed, heading = _throws(best, problem)
+    candidates = []
+    seen = set()
+    for k in range(len(best)):
+        throw = Throw(sheet.throw_line_m, float(y0[k]), float(speed[k]), float(heading[k]))
+        key = (round(throw.y0, 4), round(throw.speed, 4), round(throw.heading, 5))
+        if key in seen:
+            continue
+        seen.add(key)
+        candidates.append(
+            Candidate(throw, int(nominal[k]), float(expected[order[k]]), float(objective[order[k]]))
+        )
+    top = candidates[0]
+    return BestShot(top.throw, top.score, top.expected_score, tuple(candidates[1:]), evaluated)
+
+
+def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone):
+    """best_shot's arguments checked and bounded: the problem to evaluate and the search's
+    random generator (seeded; the noise draws are its first numbers)."""
     if not isinstance(options, SearchOptions):
         raise InvalidParameter("options", type(options).__name__, "a SearchOptions")
     require_sheet(sheet)
@@ -406,15 +435,21 @@ def best_shot(
         noise *= [options.speed_noise_m_s, options.heading_noise_rad]
     else:
         noise = np.zeros((1, 2))
-    problem = _Problem(xy, teams, sheet, stone, options, noise, robot, per_call)
+    return _Problem(xy, teams, sheet, stone, options, noise, robot, per_call), rng
 
+
+def _search(problem: _Problem, rng: np.random.Generator):
+    """The grid, then ``refine_rounds`` rounds of children around the best parents with halving
+    steps; returns the pool of (y0, aim, U0) rows, their expected scores and objectives, and the
+    count of throws simulated."""
+    options, sheet, stone = problem.options, problem.sheet, problem.stone
     y_lim = options.y0_limit_m
     if y_lim is None:
         y_lim = sheet.half_width_m - 1.5 * stone.radius_m
     aim_lim = sheet.half_width_m
     low, high = options.speed_range_m_s
     n_y, n_aim, n_u = options.grid
-    grid = np.stack(
+    pool = np.stack(
         np.meshgrid(
             np.linspace(-y_lim, y_lim, n_y),
             np.linspace(-aim_lim, aim_lim, n_aim),
@@ -426,10 +461,8 @@ def best_shot(
     bounds_lo = np.array([-y_lim, -aim_lim, low])
     bounds_hi = np.array([y_lim, aim_lim, high])
     step = (bounds_hi - bounds_lo) / np.maximum(np.array(options.grid) - 1, 1)
-
-    pool = grid
     _, expected, objective = _evaluate(pool, problem)
-    evaluated = len(pool) * len(noise)
+    evaluated = len(pool) * len(problem.noise)
     for _ in range(options.refine_rounds):
         keep = np.argsort(-objective, kind="stable")[: options.refine_keep]
         parents = pool[keep]
@@ -438,31 +471,9 @@ def best_shot(
         )
         children = np.clip(children.reshape(-1, 3), bounds_lo, bounds_hi)
         _, e_child, o_child = _evaluate(children, problem)
-        evaluated += len(children) * len(noise)
+        evaluated += len(children) * len(problem.noise)
         pool = np.vstack([parents, children])
         expected = np.concatenate([expected[keep], e_child])
         objective = np.concatenate([objective[keep], o_child])
         step = step * 0.5
-
-    order = np.argsort(-objective, kind="stable")[: max(options.refine_keep, 1)]
-    order = order[np.isfinite(objective[order])]
-    if not order.size:
-        raise InfeasibleThrow(
-            "robot_feasible_throws", 0, 1, "no throw of the search range passes the robot's limits"
-        )
-    best = pool[order]
-    nominal = _nominal_scores(best, problem)
-    y0, speed, heading = _throws(best, problem)
-    candidates = []
-    seen = set()
-    for k in range(len(best)):
-        throw = Throw(sheet.throw_line_m, float(y0[k]), float(speed[k]), float(heading[k]))
-        key = (round(throw.y0, 4), round(throw.speed, 4), round(throw.heading, 5))
-        if key in seen:
-            continue
-        seen.add(key)
-        candidates.append(
-            Candidate(throw, int(nominal[k]), float(expected[order[k]]), float(objective[order[k]]))
-        )
-    top = candidates[0]
-    return BestShot(top.throw, top.score, top.expected_score, tuple(candidates[1:]), evaluated)
+    return pool, expected, objective, evaluated
