@@ -37,8 +37,10 @@ from robots.errors import (
 )
 from sim.cluster_impact import (
     CLUSTER_WORKING_MB,
+    STONE_STIFFNESS_N_M,
     TOUCH_TOL_M,
     ClusterImpact,
+    cluster_reach_m,
     impact_memory_mb,
     resolve_clusters,
 )
@@ -221,8 +223,14 @@ def run_lanes(
             normal /= np.hypot(normal[:, 0], normal[:, 1])[:, None]
             closing = v[struck, hit_i] - v[struck, hit_j]
             w = np.maximum(closing[:, 0] * normal[:, 0] + closing[:, 1] * normal[:, 1], 0.0)
-            # A third live stone touching i or j makes the impact a cluster impact.
-            reach = 2.0 * radius + TOUCH_TOL_M
+            # A third live stone within the reach of i or j (a gap the stones may close while
+            # the contact is loaded, sim.cluster_impact.cluster_reach_m) makes the impact a
+            # cluster impact.
+            speed = np.sqrt(
+                np.sum(np.where(live[struck, :, None], v[struck], 0.0) ** 2, axis=(1, 2))
+            )
+            gap_reach = np.maximum(cluster_reach_m(speed, stone.mass_kg), TOUCH_TOL_M)
+            reach = (2.0 * radius + gap_reach)[:, None]
             near = np.zeros((struck.size, k), dtype=bool)
             for hit in (hit_i, hit_j):
                 gap = p[struck] - p[struck, hit][:, None, :]
@@ -239,7 +247,7 @@ def run_lanes(
             cq = np.flatnonzero(group & (w > 0.0))
             if cq.size:
                 cast = struck[cq]
-                member = _clusters(p[cast], live[cast], hit_i[cq], hit_j[cq], radius)
+                member = _clusters(p[cast], live[cast], hit_i[cq], hit_j[cq], radius, gap_reach[cq])
                 size = np.count_nonzero(member, axis=1)
                 for count in np.unique(size):
                     pick = np.flatnonzero(size == count)
@@ -251,7 +259,9 @@ def run_lanes(
                         radius,
                         e,
                         max_events - steps - work[lane_of],
+                        tol=min(float(np.max(gap_reach[cq[pick]])), radius),
                         memory_mb=cluster_memory_mb,
+                        stiffness_per_mass=STONE_STIFFNESS_N_M / stone.mass_kg,
                     )
                     work[lane_of] += solved.work
                     if np.any(solved.failed):
@@ -317,11 +327,13 @@ def _line(side: float, back: float, bottom: float) -> str:
     return "back" if back <= bottom else "bottom"
 
 
-def _clusters(position: NDArray, live: NDArray, i: NDArray, j: NDArray, radius: float) -> NDArray:
-    """(L, K) members of the touching cluster of the pair (i, j) in each of L lanes (L, K, 2):
-    the live stones connected to i or j through centres within 2r + TOUCH_TOL_M."""
+def _clusters(
+    position: NDArray, live: NDArray, i: NDArray, j: NDArray, radius: float, reach: NDArray
+) -> NDArray:
+    """(L, K) members of the cluster of the pair (i, j) in each of L lanes (L, K, 2): the live
+    stones connected to i or j through centres within 2r + ``reach`` (L,) [m] of each other."""
     gap = position[:, :, None, :] - position[:, None, :, :]
-    touch = np.hypot(gap[..., 0], gap[..., 1]) <= 2.0 * radius + TOUCH_TOL_M
+    touch = np.hypot(gap[..., 0], gap[..., 1]) <= 2.0 * radius + reach[:, None, None]
     touch &= live[:, :, None] & live[:, None, :]
     rows = np.arange(len(position))
     member = np.zeros(live.shape, dtype=bool)

@@ -68,6 +68,9 @@ from sim.params import real
 __all__ = [
     "ClusterImpact",
     "TOUCH_TOL_M",
+    "STONE_STIFFNESS_N_M",
+    "REACH_CONTACTS",
+    "cluster_reach_m",
     "DEFAULT_MAX_EVENTS",
     "touching_cluster",
     "resolve_cluster",
@@ -81,6 +84,31 @@ TOUCH_TOL_M = 1e-9
 """Centres within 2r + this [m] touch and act together in one impact (contacts are located to
 ~1e-12 m, so a stone that reached its contact is well inside; the overlap tolerance of the
 layout check is the same 1e-9 m)."""
+
+STONE_STIFFNESS_N_M = 1e9
+"""Loading stiffness k of two stones' side contact [N/m], the Drake scenes' default
+(``sim.drake.scene.ContactParams.stone_stiffness_n_m``, the same bilinear law): it sets how far
+the stones move during an impact, so which gaps close while a neighbouring contact is loaded."""
+
+REACH_CONTACTS = 2.0
+"""Stones within this many contact passages of each other act in one impact (see
+:func:`cluster_reach_m`)."""
+
+
+def cluster_reach_m(
+    speed_m_s: ArrayLike, mass_kg: float, stiffness_n_m: float = STONE_STIFFNESS_N_M
+) -> NDArray:
+    """Gap [m] below which a stone takes part in a neighbour's impact: ``REACH_CONTACTS`` times
+    V T, with T = pi sqrt(m / (2 k)) the duration of a binary contact of the linear law (half a
+    period of the pair's relative oscillation, reduced mass m / 2) and V (``speed_m_s``) a bound
+    on every stone's speed during the impact (sqrt of the sum of |v|^2 of the stones: the kinetic
+    energy does not grow, so no stone is faster). In one contact's passage no stone moves more
+    than V T, so a gap wider than the reach is still open when the contacts next to it have
+    ended, and a sequence of impacts is then the same as resolving them together; narrower gaps
+    may close while a contact is loaded and are resolved with the impact."""
+    duration = math.pi * math.sqrt(mass_kg / (2.0 * stiffness_n_m))
+    return REACH_CONTACTS * duration * np.asarray(speed_m_s, dtype=float)
+
 
 CLUSTER_WORKING_MB = 256.0
 """Default bound on the working memory of one call of :func:`resolve_clusters` [MB]: more
@@ -252,18 +280,19 @@ class _Modes(NamedTuple):
 class _Lanes:
     """State of L simultaneous impacts of N stones with up to C contacts each."""
 
-    def __init__(self, g: NDArray, u0: NDArray, e: float) -> None:
+    def __init__(self, g: NDArray, u0: NDArray, e: float, d0: NDArray | None = None) -> None:
         self.g = g  # (L, C, 2N); zero rows pad lanes with fewer contacts
         self.h_mat = g @ g.transpose(0, 2, 1)  # (L, C, C), symmetric
         self.e = e
         self.hard = 1.0 / (e * e)
         self.u = u0.copy()
         lanes, c = g.shape[:2]
-        self.d = np.zeros((lanes, c))
+        # Scaled overlaps, -sqrt(k / m) gap for a contact not yet closed (0 when touching).
+        self.d = np.zeros((lanes, c)) if d0 is None else np.minimum(d0, 0.0)
         self.j = np.zeros((lanes, c))
         self.peak = np.zeros((lanes, c))
         w0 = self.rates(self.u, np.arange(lanes))
-        self.mode = np.where(w0 > 0.0, _VIRGIN, _OPEN)
+        self.mode = np.where((w0 > 0.0) & (self.d >= 0.0), _VIRGIN, _OPEN)
         self.noise = _NOISE * np.max(np.abs(w0), axis=1, initial=0.0)
 
     def rates(self, u: NDArray, rows: NDArray) -> NDArray:
@@ -379,7 +408,8 @@ class _Lanes:
 def _contacts(p: NDArray, radius: float, tol: float):
     """Touching pairs of each lane of ``p`` (L, N, 2), in triu order, padded to a common count.
 
-    Returns (first, second, normal, valid): (L, C) indices, (L, C, 2) unit normals, (L, C) flags.
+    Returns (first, second, normal, valid, gap): (L, C) indices, (L, C, 2) unit normals, (L, C)
+    flags and (L, C) gaps |p_j - p_i| - 2r [m], >= 0 (0 for padding and overlapping pairs).
     """
     lanes, n = p.shape[:2]
     first, second = np.triu_indices(n, 1)
@@ -394,7 +424,8 @@ def _contacts(p: NDArray, radius: float, tol: float):
     pick = np.take_along_axis(delta, order[..., None], axis=1)
     length = np.take_along_axis(dist, order, axis=1)
     normal = np.where(valid[..., None], pick / np.where(valid, length, 1.0)[..., None], 0.0)
-    return first[order], second[order], normal, valid
+    gap = np.where(valid, np.maximum(length - 2.0 * radius, 0.0), 0.0)
+    return first[order], second[order], normal, valid, gap
 
 
 class ClusterBatch(NamedTuple):
@@ -441,6 +472,7 @@ def resolve_clusters(
     budget: ArrayLike,
     tol: float = TOUCH_TOL_M,
     memory_mb: float = CLUSTER_WORKING_MB,
+    stiffness_per_mass: float | None = None,
 ) -> ClusterBatch:
     """Resolve L simultaneous impacts of N stones each, ``position``/``velocity`` (L, N, 2).
 
@@ -449,6 +481,12 @@ def resolve_clusters(
     and is flagged ``failed``. The impacts are solved in parts of as many as fit ``memory_mb``
     of working memory (at least one; :func:`impact_memory_mb`), which changes nothing in the
     results (the impacts are independent).
+
+    Every pair within 2r + ``tol`` is a contact. With ``stiffness_per_mass`` k / m [1/s^2] (the
+    finite contact stiffness over the stone mass) a contact with a gap g closes only once the
+    motion has closed it, at the scaled overlap -sqrt(k / m) g (see the module docstring); with
+    None every contact is taken as touching (the rigid limit, g -> 0 relative to the
+    compression).
     """
     p = np.asarray(position, dtype=float)
     v0 = np.asarray(velocity, dtype=float)
@@ -458,12 +496,12 @@ def resolve_clusters(
     # the contacts (which needs memory for every pair), then for the contacts they have.
     part = max(1, int(memory_mb * 1e6 // _pair_bytes(n)))
     if lanes <= part:
-        first, second, normal, valid = _contacts(p, radius, tol)
+        first, second, normal, valid, gap = _contacts(p, radius, tol)
         part = max(1, int(memory_mb * 1e6 // _contact_bytes(first.shape[1], n)))
     if lanes > part:
         parts = [
             resolve_clusters(p[s : s + part], v0[s : s + part], radius, restitution,
-                             budget[s : s + part], tol, memory_mb)
+                             budget[s : s + part], tol, memory_mb, stiffness_per_mass)
             for s in range(0, lanes, part)
         ]  # fmt: skip
         return _joined(parts)
@@ -475,7 +513,8 @@ def resolve_clusters(
         g[rows, cols, 2 * second[rows, cols] + axis] = -normal[rows, cols, axis]
     u0 = v0.reshape(lanes, 2 * n)
     e = max(float(restitution), _MIN_RESTITUTION)
-    state = _Lanes(g, u0, e)
+    d0 = None if stiffness_per_mass is None else -math.sqrt(stiffness_per_mass) * gap
+    state = _Lanes(g, u0, e, d0)
     w0 = state.rates(u0, np.arange(lanes))
     work = np.zeros(lanes, dtype=np.int64)
     running = np.ones(lanes, dtype=bool)

@@ -165,18 +165,24 @@ def test_chain_of_three_moving_stones():
 def test_collinear_stones_match_point_particle_oracle(speeds, spread, seed):
     """Any collinear set of separate stones (moving either way) matches the oracle.
 
-    The oracle is a sequence of binary impacts, exact for stones apart; stones that touch at an
-    impact act together (a cluster impact, the compliant rigid limit, which disperses the pulse:
-    tests/test_cluster_impact.py), so here the gaps are at least 1 um (beyond the 1e-9 m touch
-    tolerance), often exactly that: successive impacts 1 um apart.
+    The oracle is a sequence of binary impacts, exact for stones whose impacts do not overlap in
+    time; stones closer than the distance they move during a contact act together (a cluster
+    impact with finite stiffness, which disperses the pulse: tests/test_cluster_impact.py). At
+    most 6 stones at 0.9 m/s bound every speed by 0.9 sqrt(6) = 2.2 m/s, so a stone moves at most
+    0.31 mm in the 0.14 ms of a contact (1e9 N/m, 4 kg) and the engine's reach is 0.62 mm: here
+    the gaps are at least 1 mm, often exactly that. Equal gaps also make a stone struck from
+    both sides at the same instant (e.g. speeds 0.5, 0, 0, -0.25): three stones then act
+    together, which is no sequence of binary impacts, so such coincidences (several events at
+    one instant) are left to the cluster tests.
     """
     rng = np.random.default_rng(seed)
-    gaps = 2 * R + 1e-6 + spread * rng.random(len(speeds) - 1) * (rng.random(len(speeds) - 1) > 0.3)
+    gaps = 2 * R + 1e-3 + spread * rng.random(len(speeds) - 1) * (rng.random(len(speeds) - 1) > 0.3)
     x = 6.0 + np.concatenate([[0.0], np.cumsum(gaps)]) - 0.5 * np.sum(gaps)
     v = np.array(speeds)
     oracle = point_particle_oracle(x, v)
     assume(oracle.max() + R < PAPER_SHEET.back_line_m and oracle.min() > 0.5)
     result = simulate(np.c_[x, 0 * x], np.c_[v, 0 * v])
+    assume(len(impact_times(result)) == len(result.events))
     np.testing.assert_allclose(result.final_xy[:, 0], oracle, atol=1e-9)
     np.testing.assert_allclose(result.final_xy[:, 1], 0.0, atol=0.0)
 
