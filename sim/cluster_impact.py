@@ -289,6 +289,7 @@ class _Lanes:
         lanes, c = g.shape[:2]
         # Scaled overlaps, -sqrt(k / m) gap for a contact not yet closed (0 when touching).
         self.d = np.zeros((lanes, c)) if d0 is None else np.minimum(d0, 0.0)
+        self.gapped = self.d < 0.0  # contacts with a gap at the start
         self.j = np.zeros((lanes, c))
         self.peak = np.zeros((lanes, c))
         w0 = self.rates(self.u, np.arange(lanes))
@@ -513,6 +514,9 @@ def resolve_clusters(
         g[rows, cols, 2 * second[rows, cols] + axis] = -normal[rows, cols, axis]
     u0 = v0.reshape(lanes, 2 * n)
     e = max(float(restitution), _MIN_RESTITUTION)
+    # Gaps beyond the engine's contact tolerance (a contact it located is within it), so the
+    # pair that set off the impact touches; the gap is continuous across it.
+    gap = np.maximum(gap - TOUCH_TOL_M, 0.0)
     d0 = None if stiffness_per_mass is None else -math.sqrt(stiffness_per_mass) * gap
     state = _Lanes(g, u0, e, d0)
     w0 = state.rates(u0, np.arange(lanes))
@@ -577,8 +581,10 @@ _CONTACT_FIELDS = ("first", "second", "valid", "normal", "normal_speed_m_s", "im
 
 
 def _coast(state: _Lanes, rows: NDArray, running: NDArray, work: NDArray) -> None:
-    """Every contact open: end the lanes where none approaches; elsewhere let the first
-    closing contact reach its level (free motion, d' = rate constant)."""
+    """Every contact open: end the lanes where none approaches, or where the first to close
+    is a gap that has not closed yet (the impact is over before the gap closes, and the engine
+    takes the stones on from there, gliding them on the ice across the gap); elsewhere let the
+    first closing contact reach its level (free motion, d' = rate constant)."""
     rate = state.rates(state.u[rows], rows)
     level = np.where(state.peak[rows] > 0.0, state.peak[rows] * (1.0 - state.e**2), 0.0)
     closing = rate > 0.0
@@ -589,6 +595,12 @@ def _coast(state: _Lanes, rows: NDArray, running: NDArray, work: NDArray) -> Non
         return
     wait = np.where(closing, (level - state.d[rows]) / np.where(closing, rate, 1.0), np.inf)
     q = np.argmin(wait, axis=1)
+    line = np.arange(rows.size)
+    later = state.gapped[rows, q] & (state.j[rows, q] == 0.0)
+    running[rows[later]] = False
+    rows, rate, level, q = rows[~later], rate[~later], level[~later], q[~later]
+    if not rows.size:
+        return
     line = np.arange(rows.size)
     d = state.d[rows] + rate * np.maximum(wait[line, q], 0.0)[:, None]
     d[line, q] = level[line, q]
