@@ -725,6 +725,7 @@ def resolve_cluster(
     tol: float = TOUCH_TOL_M,
     *,
     max_events: int = DEFAULT_MAX_EVENTS,
+    stiffness_per_mass: float | None = None,
 ) -> ClusterImpact:
     """Resolve the simultaneous impact of stones ``position``/``velocity`` (N, 2) [m], [m/s].
 
@@ -737,6 +738,9 @@ def resolve_cluster(
         restitution: Coefficient of restitution e in [0, 1].
         tol: Contact tolerance [m], in [0, r].
         max_events: Budget of work units (contact-set changes) of the impact, an integer >= 1.
+        stiffness_per_mass: k / m [1/s^2], > 0, to resolve the gaps of the pairs within
+            2r + ``tol`` as gaps that close in time (:func:`resolve_clusters`); None takes
+            every such pair as touching.
 
     Raises:
         InvalidParameter: Bad shapes, NaN/inf, or a parameter out of range.
@@ -751,6 +755,11 @@ def resolve_cluster(
         raise InvalidParameter("max_events", max_events, "an integer >= 1")
     if max_events < 1:
         raise InvalidParameter("max_events", max_events, "an integer >= 1")
+    if stiffness_per_mass is not None:
+        k_m = real("stiffness_per_mass", stiffness_per_mass)
+        if not 0.0 < k_m < math.inf:
+            raise InvalidParameter("stiffness_per_mass", stiffness_per_mass, "> 0 [1/s^2]")
+        stiffness_per_mass = k_m
     p = _points("position", position)
     v = _points("velocity", velocity)
     if v.shape != p.shape:
@@ -766,7 +775,9 @@ def resolve_cluster(
     if np.any(close):
         q = int(np.argmax(close))
         raise OverlappingStones(int(i[q]), int(j[q]), float(gap[q]), 2.0 * radius)
-    batch = resolve_clusters(p[None], v[None], radius, e, max_events, tol)
+    batch = resolve_clusters(
+        p[None], v[None], radius, e, max_events, tol, stiffness_per_mass=stiffness_per_mass
+    )
     if batch.failed[0]:
         raise EventLimitExceeded(int(max_events), 0.0, 0)
     return batch.impact(0)

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sim.batch import simulate_batch
-from sim.cluster_impact import resolve_cluster
+from sim.cluster_impact import STONE_STIFFNESS_N_M, resolve_cluster
 from sim.multistone import simulate, simulate_throw
 from sim.params import GRAVITY, PAPER_STONE, Stone
 from sim.throw import Throw
@@ -197,3 +197,126 @@ def test_touching_cluster_hit_agrees_with_drake(layout, limit_m):
     np.testing.assert_array_equal(drake.in_play, model.in_play)
     gap = np.max(np.hypot(*(drake.final_xy - model.final_xy).T))
     assert gap < limit_m
+
+
+# Stones a gap apart: impacts closer in time than a contact's duration act together.
+
+K_M = STONE_STIFFNESS_N_M / M  # k / m of the engine's contacts [1/s^2]
+
+
+def compression(w):
+    """Largest compression w sqrt(m / 2k) [m] of a binary impact at closing speed w."""
+    return w / math.sqrt(2.0 * K_M)
+
+
+def split_double(offset):
+    """A shooter at 0.6 m/s onto two touching stones side by side, ``offset`` [m] off centre."""
+    xy = np.array([[7.5, offset], [9.4, 0.1], [9.4, -0.1]])
+    velocity = np.zeros_like(xy)
+    velocity[0] = [0.6, 0.0]
+    return xy, velocity
+
+
+def row_of_two(gap):
+    """A shooter at 0.6 m/s onto two stones on the centre line ``gap`` [m] apart."""
+    xy = np.array([[7.5, 0.0], [9.0, 0.0], [9.2 + gap, 0.0]])
+    velocity = np.zeros_like(xy)
+    velocity[0] = [0.6, 0.0]
+    return xy, velocity
+
+
+@pytest.mark.parametrize("layout", [split_double, row_of_two])
+def test_rest_positions_are_continuous_across_the_touch_tolerance(layout):
+    """Gaps of 0, 1, 2 and 5 nm (either side of the 1e-9 m contact tolerance) give rest positions
+    within 1 m x g / c of the touching layout's, c = w sqrt(m / 2k) ~ 17 um the compression at
+    the ~0.4 m/s of the impact: a gap g delays the second contact by g / w, a fraction ~g / c of
+    the contact's duration, and the stones glide ~0.5 m on after it. (Resolving pairs apart one
+    binary impact at a time jumped by up to 9 cm between 1 and 2 nm.)"""
+    base = simulate(*layout(0.0))
+    c = compression(0.4)
+    for gap in (1e-9, 2e-9, 5e-9):
+        result = simulate(*layout(gap))
+        np.testing.assert_array_equal(result.in_play, base.in_play)
+        moved = np.max(np.hypot(*(result.final_xy - base.final_xy).T))
+        assert moved < 1.0 * gap / c
+
+
+def test_a_small_gap_closes_within_the_impact_and_a_wide_one_after_it():
+    """A stone at w = 1 m/s onto a touching stone with a third a gap g behind: for g -> 0 the
+    outcome is the touching cluster's (to 10 w g / c, c the compression), for g beyond the
+    distance the middle stone moves during the first contact (< w T, T = pi sqrt(m / 2k)) the
+    impact ends when that contact unloads, with the binary closed form (the middle stone
+    carries w on towards the gap, the engine's next impact), to 1e-12 m/s."""
+    w = 1.0
+    v = np.array([[w, 0.0], [0.0, 0.0], [0.0, 0.0]])
+
+    def layout(gap):
+        return np.array([[5.0, 0.0], [5.0 + 2 * R, 0.0], [5.0 + 4 * R + 1e-9 + gap, 0.0]])
+
+    touching = resolve_cluster(layout(0.0), v, R, 1.0, 1e-3).velocity
+    c = compression(w)
+    for gap in (1e-12, 1e-10, 1e-8):
+        near = resolve_cluster(layout(gap), v, R, 1.0, 1e-3, stiffness_per_mass=K_M).velocity
+        np.testing.assert_allclose(near, touching, rtol=0, atol=10 * w * gap / c)
+    passage = math.pi * w / math.sqrt(2.0 * K_M)
+    for gap in (1.5 * passage, 3.0 * passage):
+        far = resolve_cluster(layout(gap), v, R, 1.0, 1e-3, stiffness_per_mass=K_M).velocity
+        np.testing.assert_allclose(far, [[0.0, 0.0], [w, 0.0], [0.0, 0.0]], rtol=0, atol=1e-12)
+
+
+def gapped_cluster(rng, count):
+    """A touching cluster (see touching_cluster) spread about its thrower by 1 + s, s up to 1e-4
+    (gaps up to 40 um, a few compressions), the thrower then moved on to touch its target again
+    (no overlap: every other stone was 2r (1 + s) from the thrower's old place)."""
+    xy, velocity = touching_cluster(rng, count)
+    spread = xy[0] + (xy - xy[0]) * (1.0 + rng.uniform(0.0, 1e-4))
+    gap = np.hypot(*(spread[1:] - spread[0]).T)
+    k = 1 + int(np.argmin(gap))
+    direction = (spread[k] - spread[0]) / gap[k - 1]
+    spread[0] = spread[k] - 2 * R * direction
+    return spread, velocity
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 5), st.randoms(use_true_random=False))
+def test_gapped_cluster_conserves_and_is_symmetric_and_order_free(seed, count, shuffle):
+    """An impact on stones a few compressions apart, e = 1: momentum and kinetic energy are
+    conserved to 1e-9 relative (exact in the spring model, whose gaps close as free motion),
+    mirroring in y mirrors the outcome and permuting the stones permutes it (to 1e-12 m/s:
+    only rounding depends on the order)."""
+    xy, velocity = gapped_cluster(np.random.default_rng(seed), count)
+
+    def solve(p, v):
+        return resolve_cluster(p, v, R, 1.0, 1e-3, stiffness_per_mass=K_M).velocity
+
+    after = solve(xy, velocity)
+    scale = M * np.hypot(*velocity[0])
+    np.testing.assert_allclose(momentum(after), momentum(velocity), rtol=0, atol=1e-9 * scale)
+    assert energy(after) == pytest.approx(energy(velocity), rel=1e-9)
+    flip = [1.0, -1.0]
+    np.testing.assert_allclose(solve(xy * flip, velocity * flip), after * flip, atol=1e-12)
+    order = list(range(len(xy)))
+    shuffle.shuffle(order)
+    np.testing.assert_allclose(solve(xy[order], velocity[order]), after[order], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "layout, offset",
+    [(split_double, 1e-5), (split_double, 1e-4), (row_of_two, 1e-5), (row_of_two, 1e-4)],
+)
+def test_near_touching_hit_agrees_with_drake(layout, offset):
+    """Drake's compliant glide (1e9 N/m, the engine's stiffness) of a hit on stones 10 or 100 um
+    from touching rests within 1 mm of the event model. Measured 0.03-0.06 mm: the stones move
+    ~0.06 mm during the 0.14 ms contact, the frozen positions of the model's impact. Taking such
+    stones one binary impact at a time was off by 75-437 mm."""
+    pytest.importorskip("pydrake")
+    from sim.drake.glide import glide, planar_states
+    from sim.drake.scene import DEFAULT_CONTACT
+
+    assert DEFAULT_CONTACT.stone_stiffness_n_m == STONE_STIFFNESS_N_M
+    rest_z = -M * GRAVITY / (DEFAULT_CONTACT.foot_count * DEFAULT_CONTACT.ice_stiffness_n_m)
+    xy, velocity = layout(offset)
+    drake = glide(*planar_states(xy, velocity, rest_z))
+    model = simulate(xy, velocity)
+    np.testing.assert_array_equal(drake.in_play, model.in_play)
+    assert np.max(np.hypot(*(drake.final_xy - model.final_xy).T)) < 1e-3
