@@ -224,13 +224,10 @@ def run_lanes(
             closing = v[struck, hit_i] - v[struck, hit_j]
             w = np.maximum(closing[:, 0] * normal[:, 0] + closing[:, 1] * normal[:, 1], 0.0)
             # A third live stone within the reach of i or j (a gap the stones may close while
-            # the contact is loaded, sim.cluster_impact.cluster_reach_m) makes the impact a
-            # cluster impact.
-            speed = np.sqrt(
-                np.sum(np.where(live[struck, :, None], v[struck], 0.0) ** 2, axis=(1, 2))
-            )
-            gap_reach = np.maximum(cluster_reach_m(speed, stone.mass_kg), TOUCH_TOL_M)
-            reach = (2.0 * radius + gap_reach)[:, None]
+            # the contact is loaded, sim.cluster_impact.cluster_reach_m, for the speeds of i
+            # and j) makes the impact a cluster impact.
+            speed = np.sqrt(np.sum(v[struck, hit_i] ** 2 + v[struck, hit_j] ** 2, axis=1))
+            reach = (2.0 * radius + _gap_reach(speed, stone.mass_kg))[:, None]
             near = np.zeros((struck.size, k), dtype=bool)
             for hit in (hit_i, hit_j):
                 gap = p[struck] - p[struck, hit][:, None, :]
@@ -247,7 +244,9 @@ def run_lanes(
             cq = np.flatnonzero(group & (w > 0.0))
             if cq.size:
                 cast = struck[cq]
-                member = _clusters(p[cast], live[cast], hit_i[cq], hit_j[cq], radius, gap_reach[cq])
+                member, gap_reach = _clusters(
+                    p[cast], v[cast], live[cast], hit_i[cq], hit_j[cq], radius, stone.mass_kg
+                )
                 size = np.count_nonzero(member, axis=1)
                 for count in np.unique(size):
                     pick = np.flatnonzero(size == count)
@@ -259,7 +258,7 @@ def run_lanes(
                         radius,
                         e,
                         max_events - steps - work[lane_of],
-                        tol=min(float(np.max(gap_reach[cq[pick]])), radius),
+                        tol=min(float(np.max(gap_reach[pick])), radius),
                         memory_mb=cluster_memory_mb,
                         stiffness_per_mass=STONE_STIFFNESS_N_M / stone.mass_kg,
                     )
@@ -327,21 +326,39 @@ def _line(side: float, back: float, bottom: float) -> str:
     return "back" if back <= bottom else "bottom"
 
 
+def _gap_reach(speed: NDArray, mass_kg: float) -> NDArray:
+    """Gap [m] a stone joins an impact across, for a bound ``speed`` on the speeds in it (at
+    least the contact tolerance)."""
+    return np.maximum(cluster_reach_m(speed, mass_kg), TOUCH_TOL_M)
+
+
 def _clusters(
-    position: NDArray, live: NDArray, i: NDArray, j: NDArray, radius: float, reach: NDArray
-) -> NDArray:
-    """(L, K) members of the cluster of the pair (i, j) in each of L lanes (L, K, 2): the live
-    stones connected to i or j through centres within 2r + ``reach`` (L,) [m] of each other."""
+    position: NDArray,
+    velocity: NDArray,
+    live: NDArray,
+    i: NDArray,
+    j: NDArray,
+    radius: float,
+    mass_kg: float,
+) -> tuple[NDArray, NDArray]:
+    """(L, K) members of the cluster of the pair (i, j) in each of L lanes (L, K, 2), and (L,)
+    the reach [m] they were gathered with: the live stones connected to i or j through gaps
+    within the reach of the members' speeds (:func:`sim.cluster_impact.cluster_reach_m` of the
+    root of their sum of |v|^2, which bounds every member's speed through the impact). The reach
+    grows with the members, so this is repeated until no stone joins."""
     gap = position[:, :, None, :] - position[:, None, :, :]
-    touch = np.hypot(gap[..., 0], gap[..., 1]) <= 2.0 * radius + reach[:, None, None]
-    touch &= live[:, :, None] & live[:, None, :]
+    dist = np.hypot(gap[..., 0], gap[..., 1])
+    both = live[:, :, None] & live[:, None, :]
     rows = np.arange(len(position))
     member = np.zeros(live.shape, dtype=bool)
     member[rows, i] = member[rows, j] = True
+    square = np.sum(velocity**2, axis=2)
     while True:
+        reach = _gap_reach(np.sqrt(np.sum(np.where(member, square, 0.0), axis=1)), mass_kg)
+        touch = both & (dist <= 2.0 * radius + reach[:, None, None])
         grown = member | np.any(touch & member[:, :, None], axis=1)
         if np.array_equal(grown, member):
-            return member
+            return member, reach
         member = grown
 
 
