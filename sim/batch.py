@@ -8,8 +8,10 @@ predicted contact time is kept until one of its stones changes state (an impact,
 leaving play), so a step re-solves only the pairs of the stones it changed.
 
 Impacts of isolated pairs are the closed form, vectorised over lanes; an impact where a third
-stone touches the pair is a cluster impact (:mod:`sim.cluster_impact`); the cluster impacts of
-one step are solved together, one call per cluster size.
+stone is within a gap of the pair the stones may close while a contact is loaded
+(:func:`sim.cluster_impact.cluster_reach_m`) is a cluster impact (:mod:`sim.cluster_impact`,
+with finite stiffness, each gap closing in time); the cluster impacts of one step are solved
+together, one call per cluster size.
 
 Bounded work: every lane counts its event steps and the units of work of its cluster impacts
 (changes of the contact set inside an impact) against ``max_events``, so the cap trips after a

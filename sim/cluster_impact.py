@@ -1,4 +1,4 @@
-"""Simultaneous impact of a cluster of touching stones: the rigid limit of linear compliant contact.
+"""Simultaneous impact of a cluster of touching or near-touching stones: linear compliant contact.
 
 When a stone strikes stones that touch each other (a "frozen" cluster), or touches two stones at
 the same instant, a sequence of binary impacts depends on the order it takes the pairs in. The
@@ -44,6 +44,21 @@ Each change of the contact set, and each stretch of 3.2 / omega_max without one,
 work; an impact that needs more than its budget of units raises
 :class:`robots.errors.EventLimitExceeded` (through the engine, the units count against
 ``max_events``), so a cap always trips after a bounded amount of computation.
+
+Stones a gap apart. A contact of finite stiffness k lasts about pi sqrt(m / (2k)) and
+compresses by about w sqrt(m / (2k)) at closing speed w (0.14 ms and ~20 um at 0.6 m/s for 4 kg
+stones at k = :data:`STONE_STIFFNESS_N_M`), so a gap narrower than the stones move during a
+contact closes while that contact is still loaded, and the impacts are not a sequence. With
+``stiffness_per_mass`` = k / m, :func:`resolve_clusters` takes each pair within 2r + ``tol`` as a
+contact whose gap g (beyond the 1e-9 m contact tolerance, continuous across it) is an initial
+scaled overlap -sqrt(k / m) g: the contact is open and engages only when the free motion has
+closed the gap (a contact change like any other), so no outcome depends on whether two stones
+are taken as touching. When every contact is unloaded and the next to close is such a gap, not
+closed yet, the impact ends there: the engine glides the stones across the rest of the gap and
+resolves that contact as a new impact, so gaps wider than the stones move during a contact give
+today's sequence of binary impacts exactly. With no gaps the model is the rigid limit above.
+The engine (:mod:`sim.batch`) gathers the stones of an impact through gaps within
+:func:`cluster_reach_m`.
 
 For a binary impact this gives the closed form dv = (1 + e) w / 2 n to ~1e-15 relative (a test
 checks it to 1e-12); it agrees with the earlier implementation, which stepped the springs with

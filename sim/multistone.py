@@ -5,12 +5,15 @@ There is no time step. Between events every moving stone follows its free glide 
 a stone reaching a side line or passing the back line, a stone coming to rest. The simulator
 advances every stone to that instant, applies it, and asks again. At one instant a collision
 is resolved first, then out-of-play, then rest. An isolated pair takes the closed-form impulse
-below; if a third stone touches either stone of the pair (centres within 2r + 1e-9 m, through
-any chain of contacts), the whole touching cluster is resolved at once as the rigid limit of
-linear compliant contact (:mod:`sim.cluster_impact`), so the outcome does not depend on the
-order of the stones; it agrees with Drake's compliant contact to ~1 mm where resolving pair by
-pair was off by decimetres, and a touching row is not Newton's cradle (the spring chain
-disperses the pulse). Each loaded pair of a cluster impact is one :class:`CollisionEvent`.
+below; if a third stone is within a gap of either stone of the pair that may close while the
+contact is loaded (the stones' travel during a few contacts' durations,
+:func:`sim.cluster_impact.cluster_reach_m`, ~0.1-0.6 mm; through any chain), the whole cluster is
+resolved at once with linear compliant contact of the Drake scenes' stiffness, each gap closing
+in time (:mod:`sim.cluster_impact`; touching stones give its rigid limit), so the outcome does
+not depend on the order of the stones and is continuous in the gaps; it agrees with Drake's
+compliant contact to ~0.1 mm where resolving pair by pair was off by decimetres, and a touching
+row is not Newton's cradle (the spring chain disperses the pulse). Each loaded pair of a cluster
+impact is one :class:`CollisionEvent`.
 
 Collisions: equal masses, impulse along the line of centres, no tangential friction,
 restitution e. With n the unit normal from stone i to stone j and w = (v_i - v_j) . n > 0 the

@@ -75,6 +75,21 @@ def test_throw_into_a_touching_row_of_thirty_is_a_few_factorisations_per_contact
     assert 0 < factorisations["n"] <= 4 * 30
 
 
+@pytest.mark.parametrize("gap", [2e-9, 1e-5, 1e-4])
+def test_throw_into_a_near_touching_row_of_thirty_is_a_few_factorisations_per_contact(
+    factorisations, gap
+):
+    """A throw into a row of 30 with gaps of 2 nm to 0.1 mm (within the ~0.1-0.6 mm the stones
+    move during a contact at up to 2 m/s, so the gaps close within impacts) costs at most 8
+    factorisations per contact: besides loading and unloading once or twice, a gap that has not
+    closed when the contacts before it have unloaded ends the impact and starts another there,
+    whose own contacts load and unload (measured: 59, 59 and 177 in all)."""
+    row = np.array([[9.8 - k * (2 * R + gap), 0.0] for k in range(30)])
+    result = simulate_throw(Throw(3.3, 0.0, 2.0, 0.0), row)
+    assert result.collisions >= 30
+    assert 0 < factorisations["n"] <= 8 * 30
+
+
 def test_event_cap_trips_after_at_most_its_budget_of_factorisations(factorisations):
     """A touching hex pack of 49 at e = 0.5 makes endless ever smaller impacts (sustained
     contact). With max_events = N the simulator raises EventLimitExceeded having made at most N
