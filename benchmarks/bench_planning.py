@@ -1,116 +1,213 @@
-"""Planning benchmark: build time, cold and warm solves, success rate, infeasible classification.
+"""Planning benchmark: every accepted throw planned, cold and warm, on the sheet; solve times.
 
 One run measures, side by side (the machine is shared and noisy; compare within a run):
 
 * build time of the push optimiser (Ipopt, the chosen configuration);
-* median cold solve (straight-line initial guess) and warm re-solve (from the previous throw)
-  over a grid of 120 feasible throws, and the success rate over that grid;
-* the same grid's cold solves with Ipopt's default options (no tuned warm-start settings) and
-  with fatrop;
-* classification of a grid of infeasible throws by the bound they violate.
+* 1,000 random throws (fixed seed: release x0 in [1.2, 3.3] m, |y0| <= 0.6 m, U0 in
+  [0.3, 2.7] m/s, |phi0| <= 0.15 rad), each through the planner's feasibility check; the
+  refused ones counted by bound;
+* every accepted throw planned cold (``ThrowPlanner(memory=0)``): success rate, the failures
+  named, median and p90 solve time and iterations; each plan densely checked (200 samples per
+  segment): the largest limit ratio and the smallest distance from the base's footprint to a
+  side line;
+* the same throws planned in sequence warm, each from the nearest throw solved before it: the
+  warm solves' success rate (a failure would fall back to a cold solve) and times;
+* the earlier benchmark's grid (6 speeds x 5 release y x 4 headings from the throw line), the
+  throws the check accepts solved in order, each warm from the one before;
+* the named hard throws of the issue (its slow throw, 120 iterations and 0.5 s before; 2.0 m/s
+  straight, which stopped at the iteration cap; the wheel-speed sliver, a throw at the traction
+  check's bound);
+* the same cold solves with Ipopt's default options and with fatrop, for comparison.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import time
 
+import casadi as ca
 import numpy as np
 
-from planning.feasibility import check_throw
-from planning.optimize import OptimizerOptions, PlanningRobot, PushOptimizer
+from planning.optimize import OptimizerOptions, PushOptimizer
 from planning.plan import ThrowPlanner
-from robots.errors import CurlbotError, InfeasibleThrow
-from sim.params import PAPER_SHEET
+from robots.errors import InfeasibleThrow, PlanningFailed
 from sim.throw import Throw
 
-
-def feasible_grid() -> list[Throw]:
-    """120 throws from the throw line: 6 speeds x 5 release y x 4 headings, all feasible."""
-    speeds = np.linspace(0.5, 2.5, 6)
-    ys = np.linspace(-0.4, 0.4, 5)
-    headings = np.linspace(-0.08, 0.08, 4)
-    return [Throw(PAPER_SHEET.throw_line_m, y, u, h) for u in speeds for y in ys for h in headings]
+SEED = 2026
+N_THROWS = 1000
 
 
-def infeasible_grid() -> list[Throw]:
-    """Throws that break a bound: too fast, too steep, off the sheet, or a short hard push."""
-    return [Throw(3.3, 0.0, u, 0.0) for u in (2.8, 3.0, 4.0)] + [
-        Throw(3.3, 0.0, 1.0, 0.4),
-        Throw(3.3, 0.5, 1.0, -0.3),
-        Throw(3.3, 0.75, 1.0, 0.0),
-        Throw(3.3, 0.0, 1.0, 2.0),
-        Throw(1.2, 0.0, 2.0, 0.0),
-        Throw(1.6, 0.1, 2.2, 0.0),
-        Throw(0.5, 0.0, 1.0, 0.0),
+def random_throws(n: int = N_THROWS, seed: int = SEED) -> list[Throw]:
+    rng = np.random.default_rng(seed)
+    x0, y0 = rng.uniform(1.2, 3.3, n), rng.uniform(-0.6, 0.6, n)
+    speed, heading = rng.uniform(0.3, 2.7, n), rng.uniform(-0.15, 0.15, n)
+    return [Throw(*row) for row in zip(x0, y0, speed, heading, strict=True)]
+
+
+def grid_throws() -> list[Throw]:
+    speeds, ys, headings = (
+        np.linspace(0.5, 2.5, 6),
+        np.linspace(-0.4, 0.4, 5),
+        np.linspace(-0.08, 0.08, 4),
+    )
+    return [Throw(3.3, y, u, h) for u in speeds for y in ys for h in headings]
+
+
+def hard_throws(planner: ThrowPlanner) -> list[tuple[str, Throw]]:
+    bound = 1.0 - planner.options.margin
+    accel = planner.limits.acceleration_limit(planner.robot.stone, bound * (1.0 - 1e-9))
+    return [
+        ("the issue's slow throw", Throw(3.3, -0.2811, 0.6497, 0.0622)),
+        ("2.0 m/s straight", Throw(3.3, 0.0, 2.0, 0.0)),
+        ("wheel-speed sliver 2.699 m/s", Throw(3.3, 0.0, 2.699, 0.0)),
+        ("at the wheel-speed limit", Throw(3.3, 0.0, 2.7, 0.0)),
+        ("at the traction bound", Throw(1.4, 0.0, math.sqrt(2 * 0.8 * accel), 0.0)),
     ]
 
 
-def _run(optimizer: PushOptimizer, throws, warm: bool):
-    times, iters, ok, previous = [], [], 0, None
-    for throw in throws:
-        try:
-            sol = optimizer.solve(throw, warm_start=previous if warm else None)
-        except CurlbotError:
-            previous = None
-            continue
-        ok += 1
-        times.append(sol.stats.solve_time_s)
-        iters.append(sol.stats.iterations)
-        previous = sol
-    return np.array(times), np.array(iters), ok
-
-
-def _line(name, times, iters, ok, n):
+def _line(name: str, times, iters, ok: int, n: int) -> None:
+    times, iters = np.asarray(times), np.asarray(iters)
     print(
-        f"{name:<34s} median {1e3 * np.median(times):7.2f} ms"
-        f"   p90 {1e3 * np.percentile(times, 90):7.2f} ms"
-        f"   iterations {np.median(iters):4.1f}   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
+        f"  {name:<34s} median {1e3 * np.median(times):6.1f} ms"
+        f"   p90 {1e3 * np.percentile(times, 90):6.1f} ms   max {1e3 * np.max(times):6.1f} ms"
+        f"   iterations {np.median(iters):3.0f} (p90 {np.percentile(iters, 90):3.0f}, "
+        f"max {np.max(iters):3.0f})   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
     )
 
 
-def main() -> None:
-    throws = feasible_grid()
-    robot = PlanningRobot()
-    planner_limits = ThrowPlanner().limits
+def _cold_only(optimizer: PushOptimizer, throws):
+    times, iters, failures = [], [], []
     for throw in throws:
-        check_throw(throw, planner_limits)
-    n = len(throws)
-    print(f"feasible grid: {n} throws; robot mass {robot.mass_kg:.3f} kg")
-    configs = [
-        ("ipopt (chosen)", OptimizerOptions()),
-        ("fatrop", OptimizerOptions(solver="fatrop")),
-    ]
-    for name, options in configs:
-        t0 = time.perf_counter()
-        opt = PushOptimizer(robot, options=options)
-        print(f"{name:<34s} build {time.perf_counter() - t0:6.2f} s  (N = {options.n_knots})")
-        _line(f"  cold {name}", *_run(opt, throws, warm=False), n)
-        if options.solver == "ipopt":
-            _line(f"  warm {name}", *_run(opt, throws, warm=True), n)
-            defaults = PushOptimizer.__new__(PushOptimizer)
-            defaults.__dict__.update(opt.__dict__)
-            import casadi as ca
-
-            defaults._solver_cold = ca.nlpsol(
-                "default",
-                "ipopt",
-                opt._nlp,
-                {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"},
-            )
-            _line("  cold ipopt default options", *_run(defaults, throws, warm=False), n)
-    print("infeasible throws:")
-    planner = ThrowPlanner()
-    counts = collections.Counter()
-    for throw in infeasible_grid():
         try:
-            planner.plan(throw)
-            reason = "planned (not infeasible)"
+            sol = optimizer.solve(throw)
+        except PlanningFailed:
+            failures.append(throw)
+            continue
+        times.append(sol.stats.solve_time_s)
+        iters.append(sol.stats.iterations)
+    return times, iters, failures
+
+
+def main() -> None:
+    t0 = time.perf_counter()
+    planner = ThrowPlanner(memory=0)
+    print(
+        f"planner built in {time.perf_counter() - t0:.2f} s (push optimiser "
+        f"{planner.optimizer.build_time_s:.2f} s, N = {planner.options.n_knots}); "
+        f"robot mass {planner.robot.mass_kg:.3f} kg"
+    )
+    refused: collections.Counter[str] = collections.Counter()
+    accepted = []
+    for throw in random_throws():
+        try:
+            planner.check(throw)
         except InfeasibleThrow as e:
-            reason = e.bound
-            print(f"  {throw}: {e}")
-        counts[reason] += 1
-    print("  by bound:", dict(counts))
+            refused[e.bound] += 1
+            continue
+        accepted.append(throw)
+    n = len(accepted)
+    print(
+        f"{N_THROWS} random throws (seed {SEED}): {n} accepted; refused by bound: {dict(refused)}"
+    )
+
+    times, iters, failures, worst_ratio, footprint = [], [], [], 0.0, math.inf
+    for throw in accepted:
+        try:
+            plan = planner.plan(throw)
+        except PlanningFailed as e:
+            failures.append((throw, str(e)))
+            continue
+        times.append(plan.solver.solve_time_s)
+        iters.append(plan.solver.iterations)
+        check = plan.check(samples_per_segment=200)
+        worst_ratio = max(worst_ratio, check.max_ratio)
+        footprint = min(footprint, check.footprint_margin_m)
+    print("cold solves (the chosen Ipopt settings, from the straight-push optimum):")
+    _line("cold", times, iters, n - len(failures), n)
+    for throw, reason in failures:
+        print(f"    failed: {throw}: {reason}")
+    print(
+        f"  dense check of the {n - len(failures)} plans: largest limit ratio {worst_ratio:.6f}, "
+        f"smallest footprint distance to a side line {1e3 * footprint:.3f} mm"
+    )
+
+    warm = ThrowPlanner.__new__(ThrowPlanner)
+    warm.__dict__.update(planner.__dict__)
+    warm.memory, warm._solved = N_THROWS, []
+    w_times, w_iters, w_fail, w_n = [], [], [], 0
+    for throw in accepted:
+        nearest = warm.nearest_solved(throw)
+        if nearest is None:
+            warm.solve_push(throw)
+            continue
+        w_n += 1
+        try:
+            push = warm.optimizer.solve(throw, warm_start=nearest)
+        except PlanningFailed:
+            w_fail.append(throw)
+            warm.solve_push(throw, warm_start=None)
+            continue
+        warm._remember(throw, push)
+        w_times.append(push.stats.solve_time_s)
+        w_iters.append(push.stats.iterations)
+    print("warm solves, each from the nearest throw solved before it:")
+    _line("warm (nearest neighbour)", w_times, w_iters, w_n - len(w_fail), w_n)
+    for throw in w_fail:
+        print(f"    warm start failed (fell back to cold): {throw}")
+
+    grid = []
+    for throw in grid_throws():
+        try:
+            planner.check(throw)
+        except InfeasibleThrow:
+            continue
+        grid.append(throw)
+    g_times, g_iters, g_ok, previous = [], [], 0, None
+    for throw in grid:
+        try:
+            push = planner.optimizer.solve(throw, warm_start=previous)
+        except PlanningFailed:
+            previous = None
+            continue
+        g_ok += 1
+        if previous is not None:
+            g_times.append(push.stats.solve_time_s)
+            g_iters.append(push.stats.iterations)
+        previous = push
+    print(
+        f"the earlier grid: {len(grid)} of {len(grid_throws())} accepted, "
+        "each warm from the one before:"
+    )
+    _line("warm (previous grid point)", g_times, g_iters, g_ok, len(grid))
+
+    print("named hard throws (cold):")
+    for name, throw in hard_throws(planner):
+        plan = planner.plan(throw)
+        check = plan.check(samples_per_segment=200)
+        print(
+            f"  {name:<34s} {plan.solver.iterations:3d} iterations "
+            f"{1e3 * plan.solver.solve_time_s:6.1f} ms   traction {check.traction_ratio:.6f}"
+            f"   wheel speed {check.wheel_speed_ratio:.6f}"
+        )
+
+    print("the same cold solves, other solvers:")
+    opt = planner.optimizer
+    defaults = PushOptimizer.__new__(PushOptimizer)
+    defaults.__dict__.update(opt.__dict__)
+    defaults._solver_cold = ca.nlpsol(
+        "default",
+        "ipopt",
+        opt._nlp,
+        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"},
+    )
+    d_times, d_iters, d_fail = _cold_only(defaults, accepted)
+    _line("Ipopt default options", d_times, d_iters, n - len(d_fail), n)
+    t0 = time.perf_counter()
+    fatrop = PushOptimizer(planner.robot, planner.sheet, OptimizerOptions(solver="fatrop"))
+    build = time.perf_counter() - t0
+    f_times, f_iters, f_fail = _cold_only(fatrop, accepted)
+    _line(f"fatrop (build {build:.2f} s)", f_times, f_iters, n - len(f_fail), n)
 
 
 if __name__ == "__main__":

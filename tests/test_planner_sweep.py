@@ -2,10 +2,11 @@
 within every limit and with the robot on the sheet.
 
 A fixed-seed sample of 50 accepted random throws (release x0 in [1.2, 3.3] m, |y0| <= 0.6 m,
-U0 in [0.3, 2.7] m/s, |phi0| <= 0.15 rad) and the hard ones of the issue, named: the cold solves
-that hit the iteration cap (a slow throw, exactly 2.0 m/s straight), the wheel-speed sliver
-between the optimiser's margin and the limit, a throw at the traction check's bound and throws
-whose footprint touches the side clearance at the start. The 1,000-throw sweep and its timing
+U0 in [0.3, 2.7] m/s, |phi0| <= 0.15 rad) and the hard ones of the issue, named: its slow throw
+(120 iterations before), exactly 2.0 m/s straight (stopped at the iteration cap before), the
+wheel-speed sliver between the optimiser's margin and the limit (PlanningFailed before), a
+throw at the traction check's bound and throws whose footprint touches the side clearance at
+the start. The 1,000-throw sweep and its timing
 are in benchmarks/bench_planning.py.
 """
 
@@ -50,8 +51,8 @@ def _hard_throws(planner) -> list[tuple[str, Throw]]:
     accel = planner.limits.acceleration_limit(stone, bound * (1.0 - 1e-9))
     edge = planner.sheet.half_width_m - planner.options.side_clearance_m
     hard = [
-        ("slow, capped at 200 iterations before", Throw(3.3, -0.2811, 0.6497, 0.0622)),
-        ("2.0 m/s straight, capped before", Throw(3.3, 0.0, 2.0, 0.0)),
+        ("the issue's slow throw", Throw(3.3, -0.2811, 0.6497, 0.0622)),
+        ("2.0 m/s straight", Throw(3.3, 0.0, 2.0, 0.0)),
         ("wheel-speed sliver", Throw(3.3, 0.0, 2.699, 0.0)),
         ("at the wheel-speed limit", Throw(3.3, 0.0, 2.7, 0.0)),
         ("at the traction bound, 0.8 m push", Throw(1.4, 0.0, math.sqrt(2 * 0.8 * accel), 0.0)),
