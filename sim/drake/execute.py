@@ -9,15 +9,17 @@ Two scenes run side by side, one plant step ``dt`` at a time (``dt`` at most
   that is not in the hand: their ice friction and every stone-stone impact, before the hand-off
   as after it, are resolved there, with the stone-stone contact of the glide.
 
-Each step the stones' states are copied from the stones' scene into the robot scene, the robot
-scene steps, and the impulse that each robot body gave each stone in that step (the contact
+Each step in which a free stone is within 2 m of the base (checked every 50 ms; the robot
+reaches ~1.2 m) the stones' states are copied from the stones' scene into the robot scene, the
+robot scene steps, and the impulse that each robot body gave each stone in that step (the contact
 forces times ``dt``) is applied to that stone in the stones' scene, which then advances to the
-same time. Until the release the held stone is the robot scene's and is copied the other way.
-So a stone the robot touches is pushed in both, and the contact is recorded (body, stone,
-impulse, peak force). The hand-off ends the robot scene (by default once the base has stopped;
-``handoff_s`` sets it) and the stones' scene runs on alone; the stones it holds at the hand-off
-are not moved by it, so the hand-off does not change an outcome unless the robot would have
-touched a stone later.
+same time. Until the release the held stone is the robot scene's alone (parked off the sheet in
+the stones' scene, its contact with other stones resolved in the robot scene and passed on like
+a robot body's); at the release its planar state is handed over. So a stone the robot touches
+is pushed in both, and the contact is recorded (body, stone, impulse, peak force). The hand-off
+ends the robot scene (by default once the base has stopped; ``handoff_s`` sets it) and the
+stones' scene runs on alone; the stones it holds at the hand-off are not moved by it, so the
+hand-off does not change an outcome unless the robot would have touched a stone later.
 
 Every step the executor reads the robot scene's state and sets the actuation, a zero-order hold:
 
@@ -95,8 +97,16 @@ _SLIP_FACTOR = 10.0
 the tolerance friction is a steep viscous law (a rolling wheel creeps at a fraction of it), at
 ten times it the friction is within a few per cent of mu N."""
 _SYNC_RANGE_M = 2.0
-"""Before the release, stones within this distance [m] of the base centre are kept in step with
-the robot scene (the robot reaches ~1 m from its centre)."""
+"""Stones within this distance [m] of the base centre are exchanged with the robot scene every
+step; while none is, the stones' scene is advanced only every ``_CHECK_STEPS`` steps (it is
+autonomous then, and catching up is exact). The robot reaches ~1.2 m from its centre (arm and
+stone radius), and in 25 steps of 2 ms a stone and the robot close in by at most
+2 x 2.7 m/s x 0.05 s = 0.27 m."""
+_CHECK_STEPS = 25
+"""Steps between two proximity checks of the stones (see ``_SYNC_RANGE_M``)."""
+_CLEARANCE_STEPS = 5
+"""Steps between two clearance measurements after the release (10 ms: at most 2.7 cm of relative
+motion between two; a contact is recorded at every step regardless)."""
 _CLEARANCE_RANGE_M = 0.1
 """Robot-stone distances are tracked up to this range [m] (farther counts as clear)."""
 
@@ -404,15 +414,11 @@ class _Coupled:
             self.plant.SetVelocities(self.ctx, self.instances[i], v[i])
 
     def stones_near(self, pose) -> bool:
-        """True if a free stone moves or rests within ``_SYNC_RANGE_M`` of the base (before the
-        release the stones' scene is advanced only then: it is autonomous otherwise)."""
-        if self.stones.count == 1:
-            return False
-        q, v = self.stones.states()
+        """True if a free stone is within ``_SYNC_RANGE_M`` of the base."""
+        q, _ = self.stones.states()
         free = ~self.stones.parked
-        moving = np.any(np.abs(v[free, 3:5]) > 1e-3)
         near = np.hypot(q[free, 4] - pose[0], q[free, 5] - pose[1]) < _SYNC_RANGE_M
-        return bool(moving or near.any())
+        return bool(near.any())
 
     def after_step(self, t: float, dt: float, phase: str, held: bool) -> None:
         """Measure the step that ended at ``t`` and pass its robot-stone impulses on."""
@@ -730,7 +736,7 @@ def _run(simulator, scene, ctx, coupled: _Coupled, base, plan: _Schedule, ref, t
     log_t, log_q, next_log = [], [], 0.0
     release = None
     simulator.Initialize()
-    k = 0
+    k, near = 0, False
     while True:
         q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
         pose, velocity = _base_state(q, v, base_q, base_v)
@@ -750,7 +756,10 @@ def _run(simulator, scene, ctx, coupled: _Coupled, base, plan: _Schedule, ref, t
             release = _release(scene.stones[0].body, ctx, t0 + plan.tau[k])
             _open_grip(scene, ctx)
             base.release(float(scene.stones[0].body.default_mass()))
-        if k > plan.n_push:
+        if k == plan.n_push or k % _CHECK_STEPS == 0:
+            coupled.stones.advance_to(t0 + plan.tau[k])
+            near = coupled.stones_near(pose)
+        if k > plan.n_push and near and k % _CLEARANCE_STEPS == 0:
             coupled.clearance_after_release()
         stopped = math.hypot(velocity[0], velocity[1]) < _REST_SPEED_M_S
         if plan.n_handoff is not None:
@@ -760,7 +769,7 @@ def _run(simulator, scene, ctx, coupled: _Coupled, base, plan: _Schedule, ref, t
             (stopped and abs(velocity[2]) < _REST_SPEED_M_S) or k >= plan.n_max
         ):
             break
-        synced = k >= plan.n_push or coupled.stones_near(pose)
+        synced = near or k == plan.n_push
         if synced:
             coupled.stones.advance_to(t0 + plan.tau[k])
             coupled.exchange_before(k, plan.n_push)
