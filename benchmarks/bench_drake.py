@@ -10,8 +10,8 @@ glide scene, and the real-time factor (simulated time / wall time).
 draws and 10 hits among one to three stones in the house), ``hard`` (double takeouts, raises, a
 cluster of 4, thin hits, fast takeouts through 8 stones, shots at the robot's top speed, stones
 near the release), ``random`` (50 random layouts of 6 stones with random throws, seeded: the gap
-distribution and the verdicts) and ``stiffness`` (the random shots at stone-stone stiffness
-1e7, 1e8, 1e9 and 1e10 N/m: the convergence of the gaps). Plans are made once per
+distribution and the verdicts) and ``stiffness`` (the same shots at stone-stone stiffness 1e7,
+1e8 and 1e10 N/m; the random part is 1e9: the convergence of the gaps). Plans are made once per
 shot.
 """
 
@@ -166,8 +166,10 @@ def _aimed(target, offset: float, speed: float, y0: float = 0.0) -> Throw:
     return Throw(PAPER_SHEET.throw_line_m, y0, speed, heading)
 
 
-STIFFNESS_SHOTS = 50
-"""How many of the random shots the stiffness part repeats at each stiffness."""
+RANDOM_SHOTS = 50
+"""How many planned random shots the random and stiffness parts validate."""
+STIFFNESS_N_M = (1e7, 1e8, 1e10)
+"""The stiffness part's stone-stone stiffnesses [N/m] (the default, 1e9, is the random part)."""
 
 
 def hard_shots():
@@ -196,10 +198,11 @@ def hard_shots():
     ]
 
 
-def random_shots(count: int = 50, seed: int = 11):
+def random_shots(count: int = 200, seed: int = 11):
     """``count`` random layouts of 6 stones in the house and in front of it (>= 5 mm apart
     edge to edge), each with a random throw at 1.0-2.6 m/s from y0 in [-0.3, 0.3] aimed at one
-    of the stones with an offset of up to +-0.2 m: (name, throw, layout)."""
+    of the stones with an offset of up to +-0.2 m: (name, throw, layout). The study takes the
+    first :data:`RANDOM_SHOTS` the planner plans."""
     rng = np.random.default_rng(seed)
     r = PAPER_STONE.radius_m
     shots: list[tuple[str, Throw, list[tuple[float, float]]]] = []
@@ -220,10 +223,14 @@ def random_shots(count: int = 50, seed: int = 11):
     return shots
 
 
-def _plans(shots):
-    """The shots the planner can plan, with their trajectories; the others counted."""
-    planned, refused = [], []
+def _plans(shots, want: int | None = None):
+    """The first ``want`` (default: all) shots the planner can plan, with their trajectories,
+    and the ones it refused before."""
+    planned: list[tuple] = []
+    refused: list[tuple[str, str]] = []
     for name, throw, layout in shots:
+        if want is not None and len(planned) >= want:
+            break
         try:
             planned.append((name, throw, layout, plan_throw(throw).trajectory))
         except CurlbotError as e:
@@ -250,9 +257,10 @@ _HEADER = (
 )
 
 
-def _study(shots, contact: ContactParams = DEFAULT_CONTACT, rows: bool = True):
-    """Validate every planned shot; print a row each (optional); return the reports."""
-    planned, refused = _plans(shots)
+def _study(shots, contact: ContactParams = DEFAULT_CONTACT, rows: bool = True, want=None):
+    """Validate the planned shots (the first ``want``); print a row each (optional); return
+    the reports."""
+    planned, refused = _plans(shots, want)
     if rows:
         print(_HEADER)
     reports = []
@@ -312,12 +320,13 @@ def study(parts) -> None:
         elif part == "hard":
             _summary("hard", _study(hard_shots()))
         elif part == "random":
-            _summary("random", _study(random_shots()))
+            k = DEFAULT_CONTACT.stone_stiffness_n_m
+            _summary(f"random, k = {k:.0e} N/m", _study(random_shots(), want=RANDOM_SHOTS))
         elif part == "stiffness":
-            for k in (1e7, 1e8, 1e9, 1e10):
+            for k in STIFFNESS_N_M:
                 contact = ContactParams(stone_stiffness_n_m=k)
-                shots = random_shots()[:STIFFNESS_SHOTS]
-                _summary(f"k = {k:.0e} N/m", _study(shots, contact, rows=False))
+                reports = _study(random_shots(), contact, rows=False, want=RANDOM_SHOTS)
+                _summary(f"k = {k:.0e} N/m", reports)
         else:
             raise SystemExit(f"unknown part {part!r}: classic, hard, random or stiffness")
 
