@@ -84,6 +84,7 @@ def test_stone_just_beyond_the_release_fails_with_robot_stone_contact(draw_file,
     assert contacts and contacts[0]["body"] == "scout_base_link" and contacts[0]["stone"] == 0
     assert contacts[0]["value"] > 0.0 and contacts[0]["bound"] == 0.0
     assert contacts[0]["after_release"] is True
+    assert result["min_robot_stone_clearance_m"] <= 0.0
     code = main(["validate", draw_file, "--stone", "3.55,0", "--quiet"])
     text = capsys.readouterr().out
     assert code == EXIT_FAIL and text.startswith("verdict: fail\n")

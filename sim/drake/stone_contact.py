@@ -31,6 +31,7 @@ are skipped (the model removes such a stone from play, and from further impacts)
 from __future__ import annotations
 
 import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from robots._validate import in_range, positive
 
@@ -43,13 +44,7 @@ def contact_duration_s(stiffness_n_m: float, mass_kg: float) -> float:
     return float(np.pi * np.sqrt(mass_kg / (2.0 * positive("stiffness_n_m", stiffness_n_m))))
 
 
-def _system_base():
-    from pydrake.systems.framework import LeafSystem
-
-    return LeafSystem
-
-
-class StoneContact(_system_base()):  # type: ignore[misc]
+class StoneContact(LeafSystem):
     """Drake system: plant state in, generalized forces of the stone-stone contacts out.
 
     Args:
@@ -71,8 +66,6 @@ class StoneContact(_system_base()):  # type: ignore[misc]
         restitution: float,
     ) -> None:
         super().__init__()
-        from pydrake.systems.framework import BasicVector
-
         self._k = positive("stiffness_n_m", stiffness_n_m)
         e = max(in_range("restitution", restitution, 0.0, 1.0), 0.05)
         self._unload = self._k / (e * e)
@@ -113,7 +106,7 @@ class StoneContact(_system_base()):  # type: ignore[misc]
         if not len(self._i):
             output.SetFromVector(self._zero)
             return
-        x = self._state.Eval(context)
+        x = np.asarray(self._state.Eval(context), dtype=float)
         tau = np.zeros(self._nv)
         centre, d, dist = self._pair_geometry(x)
         delta = 2.0 * self._radius - dist
