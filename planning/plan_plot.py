@@ -4,7 +4,8 @@
 approach) and evaluates what it draws itself. Top: the sheet with the base path, the held stone's
 path up to the release, its glide to rest after it (straight line, constant deceleration
 F_s_h / m), the base footprint at the start and at the release, and any resting stones. Below,
-over time [s]: base and stone speed; traction use (ratio to F_m_h); wheel speeds against
+over time [s]: base and stone speed; traction use (the most loaded wheel's force over its grip
+mu N_i); wheel speeds against
 v_mobile_max; arm joint velocities against their limits. The segments (approach, push, brake,
 retract) are shaded and the release is a vertical line in every panel.
 
@@ -237,12 +238,12 @@ def _speed_panel(
 
 
 def _traction_panel(tr, series: LimitSeries) -> None:
-    """Total wheel force over the traction limit F_m_h, with its largest value marked."""
+    """The most loaded wheel's force over its grip, |f_i| / (mu N_i), its largest value marked."""
     t, traction = series.t, series.traction_ratio
     tr.plot(t, traction, color="#5b3f8c")
     tr.axhline(1.0, color="k", lw=1.0, ls=":")
     tr.set_ylim(0.0, 1.15)
-    tr.set_ylabel("traction / F_m_h")
+    tr.set_ylabel("wheel force / mu N_i\n(most loaded)")
     i_max = int(np.argmax(traction))
     tr.annotate(
         f"max {traction[i_max]:.3f}",

@@ -244,8 +244,8 @@ class PlanResult:
             f"t = {plan.segments[-1][2]:.3f} s ("
             + ", ".join(f"{name} {end - start:.2f} s" for name, start, end in plan.segments)
             + ")",
-            f"limits (largest ratio on the dense check): traction (planned total wheel force / "
-            f"F_m_h) {c.traction_ratio:.4f}, wheel speed {c.wheel_speed_ratio:.4f} "
+            f"limits (largest ratio on the dense check): traction (most loaded wheel, "
+            f"|f_i| / mu N_i) {c.traction_ratio:.4f}, wheel speed {c.wheel_speed_ratio:.4f} "
             f"({c.wheel_speed_ratio * v_max:.3f} m/s), joint position "
             f"{c.joint_position_ratio:.4f}, velocity {c.joint_velocity_ratio:.4f}, torque "
             f"{c.joint_torque_ratio:.4f}",
