@@ -113,9 +113,10 @@ def test_plan_compressed_in_time_fails_on_slip_and_wheel_speed():
 
 
 def test_takeout_struck_before_the_handoff_agrees_with_the_model(takeout):
-    """The takeout strikes while the robot scene still runs (the robot brakes until ~5.5 s):
-    Drake resolves the impact with the glide's contact and every stone rests within 5 cm of
-    the model from Drake's release (measured 0.3 mm), with the same in-play flags."""
+    """The takeout strikes while the robot scene still runs (measured: impact at 4.85 s, the
+    base stopped at 6.18 s): Drake resolves the impact with the glide's contact and every stone
+    rests within 5 cm of the model from Drake's release (measured 0.33 mm), with the same
+    in-play flags (before: e ~ 0.2 in the 2 ms robot scene, 1.06 m apart)."""
     _, report = takeout
     first = _first_impact_time(report)
     assert first < report.execution.handoff_time_s
@@ -131,16 +132,22 @@ def _first_impact_time(report) -> float:
     return float(t[touching[0]])
 
 
-@pytest.mark.parametrize("shift_s", [-1.0, 1.0])
-def test_the_handoff_does_not_change_the_outcome(takeout, shift_s):
-    """Ending the robot scene 1 s earlier (before the impact) or 1 s later moves no rest
-    position by more than 0.1 mm: the stones' scene holds the stones throughout, so the
-    hand-off only stops the robot (integrator accuracy 1e-6 over ~12 s of glide; the stones'
-    scene takes its steps at other times when it is advanced in other intervals)."""
+@pytest.mark.parametrize("handoff", ["release + 0.25 s", "default - 1 s", "default + 1 s"])
+def test_the_handoff_does_not_change_the_outcome(takeout, handoff):
+    """Ending the robot scene 0.25 s after the release (long before the impact), 1 s before
+    its default (the base stopped) or 1 s after it moves no rest position by more than 0.1 mm
+    (measured 0.8 um, 5e-15 m, 0): the stones' scene holds the stones throughout, so the
+    hand-off only stops the robot; what differs is where the stones' integrator (accuracy 1e-6)
+    takes its steps."""
     trajectory, report = takeout
-    moved = validate(
-        trajectory, TAKEOUT_LAYOUT, handoff_s=report.execution.handoff_time_s + shift_s
-    )
+    default = report.execution.handoff_time_s
+    at = {
+        "release + 0.25 s": trajectory.release_time_s + 0.25,
+        "default - 1 s": default - 1.0,
+        "default + 1 s": default + 1.0,
+    }[handoff]
+    moved = validate(trajectory, TAKEOUT_LAYOUT, handoff_s=at)
+    assert moved.execution.handoff_time_s == pytest.approx(at, abs=0.003)
     assert np.max(np.hypot(*(moved.final_drake - report.final_drake).T)) < 1e-4
     assert np.array_equal(moved.in_play_drake, report.in_play_drake)
 
