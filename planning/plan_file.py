@@ -1,6 +1,6 @@
 """Plan files: a robot trajectory and the parameters it was planned with, as a numpy ``.npz``.
 
-Format version 1 (DESIGN.md section 8). A zip archive (stored or deflated members) of ``.npy``
+Format version 1 (docs/design.md, section 8). A zip archive (stored or deflated members) of ``.npy``
 arrays:
 
 =================  ===========  ==========================================================

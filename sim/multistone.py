@@ -1,4 +1,4 @@
-"""Exact, event-driven motion of any number of stones on the sheet (DESIGN.md sections 3 and 4).
+"""Exact, event-driven motion of any number of stones on the sheet (docs/design.md, sections 3-4).
 
 There is no time step. Between events every moving stone follows its free glide (see
 :mod:`sim.dynamics`); the next event is the earliest of: a contact of two stones that approach,

@@ -144,7 +144,7 @@ class Stone:
 
     Attributes:
         radius_m: Stone radius (R_curling, r_h) in [m].
-        mass_kg: Stone mass (m_h) in [kg]. The paper omits it; see DESIGN.md section 3.
+        mass_kg: Stone mass (m_h) in [kg]. The paper omits it; see docs/design.md, section 4.
         friction_force_n: Sliding friction force between stone and ice (F_s_h) in [N].
         restitution: Coefficient of restitution e of stone-stone impacts, in [0, 1] (paper: 1).
     """
@@ -199,7 +199,7 @@ PAPER_SHEET = Sheet(
 """The paper's reduced sheet (Table I)."""
 
 PAPER_STONE = Stone(radius_m=0.1, mass_kg=4.0, friction_force_n=0.3, restitution=1.0)
-"""The paper's stone (Table I); mass 4.0 kg as chosen in DESIGN.md section 3."""
+"""The paper's stone (Table I); mass 4.0 kg as chosen in docs/design.md, section 4."""
 
 # A full-size sheet in this frame: x = 0 is the near end board. From the WCF rules: tee line to
 # back line 1.829 m, back line to hack line 1.829 m, tee line to hog line 6.401 m, tee to tee

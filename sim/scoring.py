@@ -1,4 +1,4 @@
-"""Scoring an end from the stones at rest (DESIGN.md section 3).
+"""Scoring an end from the stones at rest (docs/design.md, section 4).
 
 A stone counts if it is in play and any part of it is within the house: its centre is at most
 R_score + R_curling from the house centre. The team with the counting stone closest to the

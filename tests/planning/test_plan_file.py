@@ -1,4 +1,4 @@
-"""Tests of planning.plan_file: the .npz plan-file format (DESIGN.md section 8)."""
+"""Tests of planning.plan_file: the .npz plan-file format (docs/design.md, section 8)."""
 
 from __future__ import annotations
 
