@@ -83,7 +83,7 @@ BRAKE_TRACTION_FRACTION = 0.9
 """Share of the traction limit the braking after the release uses: its constant deceleration
 makes the most loaded wheel's traction ratio (:mod:`planning.wheels`) equal to this."""
 
-_SCALARS = ("mass_kg", "handle_offset_m", "wheel_speed_max_m_s", "traction_limit_n")
+_SCALARS = ("mass_kg", "handle_distance_m", "max_wheel_speed_m_s", "traction_limit_n")
 
 
 def _points(name: str, value, rows: int | None) -> tuple[tuple[float, float], ...]:
@@ -108,8 +108,8 @@ class RobotLimits:
 
     Attributes:
         mass_kg: Total mass of the robot (base, wheels, arm; without the stone) in [kg].
-        handle_offset_m: Horizontal distance l_b-h from base centre to stone centre in [m].
-        wheel_speed_max_m_s: Largest wheel (platform) speed v_mobile_max in [m/s].
+        handle_distance_m: Horizontal distance l_b-h from base centre to stone centre in [m].
+        max_wheel_speed_m_s: Largest wheel (platform) speed v_mobile_max in [m/s].
         traction_limit_n: Largest total horizontal force the four wheels can transmit at their
             static loads, F_m_h, in [N].
         center_of_mass_m: The robot's centre of mass (without the stone, arm at the grasp) in
@@ -124,8 +124,8 @@ class RobotLimits:
     """
 
     mass_kg: float
-    handle_offset_m: float
-    wheel_speed_max_m_s: float
+    handle_distance_m: float
+    max_wheel_speed_m_s: float
     traction_limit_n: float
     center_of_mass_m: tuple[float, float, float] | None = None
     wheel_contacts_m: tuple[tuple[float, float], ...] | None = None
@@ -193,7 +193,7 @@ class RobotLimits:
             self.center_of_mass_m,
             (a, np.zeros_like(a)),
             stone_mass_kg=m,
-            stone_xy_m=(self.handle_offset_m, 0.0),
+            stone_xy_m=(self.handle_distance_m, 0.0),
             stone_com_height_m=self.stone_com_height_m,
             friction_n=fs,
         )
@@ -253,7 +253,7 @@ class PushRequirements:
         traction_force_n: Total wheel force (M + m) a + F_s_h at that acceleration in [N].
         wheel_speed_m_s: Wheel speed at the release (U0) in [m/s].
         traction_limit_n: F_m_h in [N].
-        wheel_speed_max_m_s: v_mobile_max in [m/s].
+        max_wheel_speed_m_s: v_mobile_max in [m/s].
         wheel_traction_ratios: Each wheel's traction ratio at that acceleration
             (:mod:`planning.wheels`), in :data:`robots.params.WHEEL_NAMES` order; all equal to
             ``traction_force_n / traction_limit_n`` without a load model.
@@ -264,7 +264,7 @@ class PushRequirements:
     traction_force_n: float
     wheel_speed_m_s: float
     traction_limit_n: float
-    wheel_speed_max_m_s: float
+    max_wheel_speed_m_s: float
     wheel_traction_ratios: tuple[float, ...] = ()
 
     @property
@@ -276,8 +276,8 @@ class PushRequirements:
 
     @property
     def wheel_speed_ratio(self) -> float:
-        """``wheel_speed_m_s / wheel_speed_max_m_s`` (feasible only if <= 1)."""
-        return self.wheel_speed_m_s / self.wheel_speed_max_m_s
+        """``wheel_speed_m_s / max_wheel_speed_m_s`` (feasible only if <= 1)."""
+        return self.wheel_speed_m_s / self.max_wheel_speed_m_s
 
 
 def push_requirements(
@@ -295,7 +295,7 @@ def push_requirements(
     force = (robot.mass_kg + stone.mass_kg) * accel + stone.friction_force_n
     ratios = tuple(float(r) for r in robot.wheel_ratios(accel, stone))
     return PushRequirements(
-        d, accel, force, throw.speed, robot.traction_limit_n, robot.wheel_speed_max_m_s, ratios
+        d, accel, force, throw.speed, robot.traction_limit_n, robot.max_wheel_speed_m_s, ratios
     )
 
 
@@ -363,7 +363,7 @@ def check_throw(
     if throw.x0 > x_max:
         raise InfeasibleThrow("throw_point_on_sheet", throw.x0, x_max, "x0 of the release")
     stone_start_xy(throw, sheet, stone.radius_m)
-    l_bh = robot.handle_offset_m
+    l_bh = robot.handle_distance_m
     footprint = np.asarray(robot.footprint_m) if robot.footprint_m is not None else None
     if footprint is not None:
         start = start_line_state(throw, l_bh, sheet, stone.radius_m)
@@ -372,11 +372,11 @@ def check_throw(
         _footprint_bound(footprint, end, sheet, clearance, "throw_point_on_sheet", "at the release")
     req = push_requirements(throw, robot, sheet, stone)
     scale = 1.0 - margin
-    if req.wheel_speed_m_s > speed_scale * req.wheel_speed_max_m_s:
+    if req.wheel_speed_m_s > speed_scale * req.max_wheel_speed_m_s:
         raise InfeasibleThrow(
             "wheel_speed",
             req.wheel_speed_m_s,
-            speed_scale * req.wheel_speed_max_m_s,
+            speed_scale * req.max_wheel_speed_m_s,
             "U0 against the wheel-speed limit",
         )
     if req.traction_ratio > scale:
@@ -459,7 +459,7 @@ def feasible_mask(
     d = np.where(ok, (x0 - sheet.start_line_m) / np.where(ok, cos_phi, 1.0), 1.0)
     y_start = y0 - d * sin_phi
     ok &= np.abs(y_start) <= y_max
-    l_bh = robot.handle_offset_m
+    l_bh = robot.handle_distance_m
     limit_y = sheet.half_width_m - clearance
     if robot.footprint_m is not None:
         footprint = np.asarray(robot.footprint_m)
@@ -468,7 +468,7 @@ def feasible_mask(
         for bx, by in ((x_start, y_start - l_bh * sin_phi), (x_end, y_end)):
             _, ys = _footprint_y(footprint, bx, by, heading)
             ok &= np.max(np.abs(ys), axis=-1) <= limit_y
-    ok &= speed <= speed_scale * robot.wheel_speed_max_m_s
+    ok &= speed <= speed_scale * robot.max_wheel_speed_m_s
     accel = speed**2 / (2.0 * d)
     ok &= np.max(robot.wheel_ratios(accel, stone), axis=0) <= scale
     if robot.footprint_m is not None and robot.brake_deceleration_m_s2 is not None:

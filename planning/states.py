@@ -64,15 +64,16 @@ class LineState:
         return {"x": self.x, "y": self.y, "heading": self.heading, "speed": self.speed}
 
 
-def throw_line_state(throw: Throw, handle_offset_m: float) -> LineState:
+def throw_line_state(throw: Throw, handle_distance_m: float) -> LineState:
     """The base state at the release (eq 30).
 
     Args:
         throw: The stone's release state.
-        handle_offset_m: Horizontal distance l_b-h from the base centre to the stone centre in [m].
+        handle_distance_m: Horizontal distance l_b-h from the base centre to the stone centre
+            in [m].
     """
     throw = require_throw(throw)
-    l_bh = positive("handle_offset_m", handle_offset_m)
+    l_bh = positive("handle_distance_m", handle_distance_m)
     phi = throw.heading
     return LineState(
         throw.x0 - l_bh * math.cos(phi), throw.y0 - l_bh * math.sin(phi), phi, throw.speed
@@ -128,7 +129,7 @@ def stone_start_xy(
 
 def start_line_state(
     throw: Throw,
-    handle_offset_m: float,
+    handle_distance_m: float,
     sheet: Sheet = PAPER_SHEET,
     stone_radius_m: float = PAPER_STONE.radius_m,
 ) -> LineState:
@@ -136,7 +137,7 @@ def start_line_state(
 
     Args:
         throw: The stone's release state.
-        handle_offset_m: l_b-h in [m].
+        handle_distance_m: l_b-h in [m].
         sheet: The sheet (start line l_start, width).
         stone_radius_m: Stone radius in [m], for the on-sheet check.
 
@@ -144,7 +145,7 @@ def start_line_state(
         InfeasibleThrow: see :func:`stone_start_xy`.
     """
     throw = require_throw(throw)
-    l_bh = positive("handle_offset_m", handle_offset_m)
+    l_bh = positive("handle_distance_m", handle_distance_m)
     xs, ys = stone_start_xy(throw, sheet, stone_radius_m)
     phi = throw.heading
     return LineState(xs - l_bh * math.cos(phi), ys - l_bh * math.sin(phi), phi, 0.0)

@@ -12,7 +12,7 @@ from robots.errors import InfeasibleThrow, InvalidParameter
 from sim.throw import Throw
 
 ROBOT = RobotLimits(
-    mass_kg=26.0, handle_offset_m=0.4, wheel_speed_max_m_s=2.7, traction_limit_n=50.0
+    mass_kg=26.0, handle_distance_m=0.4, max_wheel_speed_m_s=2.7, traction_limit_n=50.0
 )
 
 

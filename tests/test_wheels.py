@@ -101,7 +101,7 @@ def test_translation_wrench_is_pinocchios(robot):
             limits.center_of_mass_m,
             a,
             stone_mass_kg=robot.stone.mass_kg,
-            stone_xy_m=(limits.handle_offset_m, 0.0),
+            stone_xy_m=(limits.handle_distance_m, 0.0),
             stone_com_height_m=limits.stone_com_height_m,
             friction_n=robot.stone.friction_force_n,
             friction_dir=d,
