@@ -14,6 +14,10 @@ import tempfile
 import numpy as np
 import pytest
 
+# Chromium renders a 20 MB animation page in ~10 s on an idle 2-core machine, several times that
+# when the machine is shared; the suite's 120 s limit would fail it for load, not for a hang.
+pytestmark = pytest.mark.timeout(600)
+
 CHROMIUM = shutil.which("chromium")
 if CHROMIUM is None:
     reason = "Debian's chromium is not installed (apt-get install chromium)"
