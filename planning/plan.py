@@ -186,6 +186,7 @@ class ThrowPlan:
         path: str | os.PathLike,
         *,
         approach: RetimedSegment | None = None,
+        series: LimitSeries | None = None,
         stones: Sequence[tuple[float, float, str]] = (),
         title: str = "",
     ) -> str:
@@ -193,7 +194,7 @@ class ThrowPlan:
         limits; see :func:`planning.plan_plot.plot_plan`) and return its path."""
         from planning.plan_plot import plot_plan
 
-        return plot_plan(self, path, approach=approach, stones=stones, title=title)
+        return plot_plan(self, path, approach=approach, series=series, stones=stones, title=title)
 
     def to_html(
         self,

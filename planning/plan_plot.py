@@ -69,6 +69,7 @@ def plot_plan(
     path: str | os.PathLike,
     *,
     approach: RetimedSegment | None = None,
+    series: LimitSeries | None = None,
     stones: Sequence[tuple[float, float, str]] = (),
     footprint_m: tuple[float, float] = DEFAULT_FOOTPRINT_M,
     title: str = "",
@@ -79,6 +80,8 @@ def plot_plan(
         plan: The planned throw (its trajectory, segments and limit series are drawn).
         path: Output file (``.png``, ``.pdf`` or ``.svg``).
         approach: The arm's approach before the push, drawn as a segment before t = 0.
+        series: ``plan.series(approach=approach)`` if the caller has it already (default: it is
+            evaluated here).
         stones: Resting stones (x [m], y [m], team ``own`` or ``opp``) drawn on the sheet.
         footprint_m: Base outline (length, width) in [m].
         title: Figure title (default: the release state).
@@ -94,7 +97,8 @@ def plot_plan(
     for x, y, team in stones:
         if team not in ("own", "opp"):
             raise InvalidParameter("stones", (x, y, team), "team in ('own', 'opp')")
-    series = plan.series(approach=approach)
+    if series is None:
+        series = plan.series(approach=approach)
     segments = list(plan.segments)
     if approach is not None:
         segments.insert(0, ("approach", -approach.duration_s, 0.0))

@@ -303,7 +303,7 @@ def plan_and_write(
         plan.save(outputs.stage(paths.plan_file))
     if paths.plot is not None:
         _progress(f"drawing {paths.plot}")
-        _plot(outputs.stage(paths.plot), plan, approach, throw, target, stones)
+        _plot(outputs.stage(paths.plot), plan, approach, series, throw, target, stones)
     frames = None
     if paths.html is not None:
         _progress(f"writing the meshcat animation {paths.html} (about 20 MB)")
@@ -324,10 +324,11 @@ def plan_and_write(
     )
 
 
-def _plot(path, plan, approach, throw, target, stones) -> str:
+def _plot(path, plan, approach, series, throw, target, stones) -> str:
     aim = "" if target is None else f"draw to ({target[0]:g}, {target[1]:g}) m; "
     title = (
         f"curlbot plan: {aim}release y0 = {throw.y0:.3f} m, U0 = {throw.speed:.4f} m/s, "
         f"phi0 = {throw.heading:.4f} rad at t = {plan.release_time_s:.2f} s"
     )
-    return plan.plot(path, approach=approach, stones=[tuple(s) for s in stones], title=title)
+    stones_xyt = [tuple(s) for s in stones]
+    return plan.plot(path, approach=approach, series=series, stones=stones_xyt, title=title)
