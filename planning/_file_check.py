@@ -12,12 +12,18 @@ the dense check of :meth:`planning.plan.ThrowPlan.check`
   two ends, (v_(k+1) - v_k) / h, exact but for round-off;
 * the retraction is the arm's motion of :func:`planning.plan.retract_path`, which depends on the
   robot alone: it is rebuilt from the robot model, with the base at rest where the file's
-  retraction samples hold it.
+  retraction samples hold it;
+* the approach before the push (format version 2, optional) is the arm's motion of
+  :func:`planning.approach.approach_segment` from the home in its first sample, which depends on
+  the robot and that home alone: it is rebuilt the same way (:func:`plan_file_approach`), with
+  the base at rest at the plan's first pose. It must end where the push starts. The check
+  verifies it but leaves it out of the :class:`~planning._segments.PlanCheck`, as
+  :meth:`planning.plan.ThrowPlan.check` does.
 
 The file's samples must be that motion: positions that the rates and constant accelerations
 join within ``MOTION_TOL`` (a file whose positions and rates disagree does not say what happens
-between its samples), and retraction samples on the rebuilt retraction within the same
-tolerance. Otherwise, or without the velocities or the meta a check needs,
+between its samples), and retraction (and approach) samples on the rebuilt motion within the
+same tolerance. Otherwise, or without the velocities or the meta a check needs,
 :class:`~robots.errors.PlanFileError` says what is missing or inconsistent. Limits the samples
 violate are what the check reports, not errors.
 """
@@ -32,8 +38,8 @@ import numpy as np
 from planning._segments import KnotSegment, PlanCheck, RetractSegment, Segment, check_segments
 from planning.optimize import PlanningRobot
 from planning.plan import ARM_ACCELERATION_LIMIT_RAD_S2, retract_path
-from planning.retime import JointLimits
-from robots.errors import PlanFileError
+from planning.retime import JointLimits, RetimedSegment
+from robots.errors import InvalidParameter, PlanFileError, RetimingFailed
 from robots.model import build_arm_model
 from robots.params import RobotSpec
 from sim.params import Sheet, Stone
@@ -42,7 +48,7 @@ from sim.throw import Throw
 if TYPE_CHECKING:
     from planning.plan_file import PlanFile
 
-__all__ = ["MOTION_TOL", "check_plan_file", "plan_file_segments"]
+__all__ = ["MOTION_TOL", "check_plan_file", "plan_file_segments", "plan_file_approach"]
 
 MOTION_TOL = 1e-6
 """Largest disagreement, in [m] or [rad] for positions and [m/s] or [rad/s] for rates, between
@@ -149,13 +155,56 @@ def plan_file_segments(plan: PlanFile, robot: PlanningRobot) -> tuple[Segment, .
     return push, brake, retract
 
 
+def plan_file_approach(plan: PlanFile) -> RetimedSegment:
+    """The approach of ``plan`` rebuilt from its robot and its first sample (the home), checked
+    against the file's samples (see the module docstring); its times run from 0, as
+    :func:`planning.approach.approach_segment`'s do.
+
+    Raises:
+        PlanFileError: if the file has no approach or no robot in its meta, the approach cannot
+            be rebuilt from its home, or the samples are not the rebuilt approach (or it does not
+            end where the push starts) within ``MOTION_TOL``.
+    """
+    from planning.approach import approach_segment
+
+    saved = plan.approach
+    if saved is None:
+        raise _refused("it holds no approach ('approach_t', 'approach_arm_q', 'approach_arm_dq')")
+    spec = _parameters(plan.meta, "robot", RobotSpec)
+    try:
+        rebuilt = approach_segment(spec, home_arm_angles_rad=saved.arm_q[0])
+    except (InvalidParameter, RetimingFailed) as e:
+        raise _refused(f"its approach cannot be rebuilt from its first sample: {e}") from e
+    local = saved.t - saved.t[-1] + rebuilt.duration_s
+    q, dq, _ = rebuilt.evaluate(local)
+    gaps = {
+        "samples": max(
+            float(np.max(np.abs(q - saved.arm_q))), float(np.max(np.abs(dq - saved.arm_dq)))
+        ),
+        "duration": abs(rebuilt.duration_s - saved.duration_s),
+        "end": float(np.max(np.abs(saved.arm_q[-1] - plan.trajectory.arm_q[0]))),
+    }
+    if gaps["samples"] > MOTION_TOL or gaps["duration"] > MOTION_TOL:
+        raise _refused(
+            f"its approach samples are not the robot's approach from their home (the arm's "
+            f"motion to the grasp, base at rest): they differ by "
+            f"{max(gaps['samples'], gaps['duration']):.3g}, more than {MOTION_TOL:g}"
+        )
+    if gaps["end"] > MOTION_TOL:
+        raise _refused(
+            f"its approach ends {gaps['end']:.3g} rad from where the push starts, more than "
+            f"{MOTION_TOL:g}"
+        )
+    return rebuilt
+
+
 def check_plan_file(plan: PlanFile, samples_per_segment: int = 2000) -> PlanCheck:
     """The dense check of the plan in ``plan`` (see :meth:`planning.plan.ThrowPlan.check`).
 
     Raises:
         PlanFileError: if the file lacks what the check needs (velocities; the throw, segments,
-            robot, sheet or stone in its meta) or its samples are not the motion rebuilt from
-            them (see the module docstring).
+            robot, sheet or stone in its meta) or its samples (the approach's too, if it has
+            one) are not the motion rebuilt from them (see the module docstring).
     """
     meta = plan.meta
     throw = _parameters(meta, "throw", Throw)
@@ -164,4 +213,6 @@ def check_plan_file(plan: PlanFile, samples_per_segment: int = 2000) -> PlanChec
     stone = _parameters(meta, "stone", Stone)
     robot = PlanningRobot(spec, stone)
     parts = plan_file_segments(plan, robot)
+    if plan.approach is not None:
+        plan_file_approach(plan)
     return check_segments(robot, parts, throw, int(samples_per_segment), sheet)

@@ -1,30 +1,44 @@
 """Plan files: a robot trajectory and the parameters it was planned with, as a numpy ``.npz``.
 
-Format version 1 (docs/design.md, section 8). A zip archive (stored or deflated members) of ``.npy``
-arrays:
+Format version 2 (docs/design.md, section 8). A zip archive (stored or deflated members) of
+``.npy`` arrays:
 
-=================  ===========  ==========================================================
-key                shape        content
-=================  ===========  ==========================================================
-``t``              (N,)         sample times [s], strictly increasing
-``base_pose``      (N, 3)       base x [m], y [m], heading [rad] (unwrapped) in the sheet frame
-``arm_q``          (N, 6)       arm joint angles [rad]
-``stone_xy``       (M, 2)       held stone centre [m] at the first M samples, up to the release
-``release_time``   ()           release time [s] (= ``t[M-1]``)
-``release_state``  (4,)         planned stone x [m], y [m], speed [m/s], heading [rad]
-``meta``           ()           JSON string: ``format``, ``format_version``, and the parameters
-``base_velocity``  (N, 3)       optional: d/dt of ``base_pose``
-``arm_dq``         (N, 6)       optional: arm joint velocities [rad/s]
-=================  ===========  ==========================================================
+===================  ===========  ========================================================
+key                  shape        content
+===================  ===========  ========================================================
+``t``                (N,)         sample times [s], strictly increasing
+``base_pose``        (N, 3)       base x [m], y [m], heading [rad] (unwrapped) in the sheet frame
+``arm_q``            (N, 6)       arm joint angles [rad]
+``stone_xy``         (M, 2)       held stone centre [m] at the first M samples, up to the release
+``release_time``     ()           release time [s] (= ``t[M-1]``)
+``release_state``    (4,)         planned stone x [m], y [m], speed [m/s], heading [rad]
+``spin``             ()           the throw's spin omega0 [rad/s], ccw positive seen from above,
+                                  ``|spin| <=`` :data:`MAX_SPIN_RAD_S`
+``ice``              ()           name of the ice the stone glides on (:func:`sim.ice.get_ice`),
+                                  at most :data:`MAX_ICE_NAME_CHARS` characters
+``meta``             ()           JSON string: ``format``, ``format_version``, and the parameters
+``base_velocity``    (N, 3)       optional: d/dt of ``base_pose``
+``arm_dq``           (N, 6)       optional: arm joint velocities [rad/s]
+``approach_t``       (A,)         optional: times [s] of the arm-only approach to the grasp
+                                  before the push, strictly increasing, ending at ``t[0]``
+``approach_arm_q``   (A, 6)       with ``approach_t``: its arm joint angles [rad]
+``approach_arm_dq``  (A, 6)       with ``approach_t``: its arm joint velocities [rad/s]
+===================  ===========  ========================================================
 
 Member ``key`` is stored as ``key.npy``. Numeric arrays are real floating point (float64 as
-written; float16/32 of either byte order are read and widened), ``meta`` is a 0-d unicode array.
+written; float16/32 of either byte order are read and widened), ``meta`` and ``ice`` are 0-d
+unicode arrays. During the approach (:mod:`planning.approach`) the base stands at rest at
+``base_pose[0]`` and the hand is open; the push starts where it ends. A plan's ``meta["throw"]``
+and ``meta["ice"]``, where present, must agree with ``spin`` and ``ice``.
+
+Version 1 files (without ``spin``, ``ice`` and the approach) are still read: their plans have
+spin 0 on the paper's ice and no approach. Only version 2 is written.
 
 Reading trusts nothing in the file. The zip directory, every member and every ``.npy`` header
 are checked against the caps below *before* memory is allocated for what they declare: only the
-members above, each once, stored or deflated, unencrypted; decompression runs in bounded chunks
-and stops at the declared size; arrays are built with :func:`numpy.frombuffer` from the bytes
-read, after their dtype and shape have been checked. Every failure raises
+members of the file's version, each once, stored or deflated, unencrypted; decompression runs in
+bounded chunks and stops at the declared size; arrays are built with :func:`numpy.frombuffer`
+from the bytes read, after their dtype and shape have been checked. Every failure raises
 :class:`~robots.errors.PlanFileError` with one line naming the file and the reason. Nothing is
 ever unpickled.
 
@@ -33,7 +47,9 @@ Saving writes a temporary file in the destination folder and renames it over the
 reader would refuse is not written.
 
 A loaded plan checks itself against the limits of the robot it was planned for:
-:meth:`PlanFile.check` gives the :class:`~planning.plan.PlanCheck` of the plan that was saved.
+:meth:`PlanFile.check` gives the :class:`~planning.plan.PlanCheck` of the plan that was saved
+(and verifies the approach, if the file has one, against the robot's; see
+:mod:`planning._file_check`).
 """
 
 from __future__ import annotations
@@ -51,26 +67,31 @@ import zipfile
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from robots.errors import InvalidParameter, PlanFileError
 from robots.trajectory import ReleaseState, Trajectory
+from sim.throw import MAX_SPIN_RAD_S as THROW_MAX_SPIN_RAD_S
 
 if TYPE_CHECKING:
     from planning._segments import PlanCheck
+    from planning.retime import RetimedSegment
 
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
+    "READ_VERSIONS",
     "PlanFile",
+    "PlanApproach",
     "save_plan_file",
     "load_plan_file",
     "MAX_FILE_BYTES",
     "MAX_MEMBER_BYTES",
     "MAX_TOTAL_BYTES",
     "MAX_SAMPLES",
+    "MAX_APPROACH_SAMPLES",
     "MAX_DURATION_S",
     "MAX_START_TIME_S",
     "MAX_META_CHARS",
@@ -78,12 +99,19 @@ __all__ = [
     "MAX_RELEASE_SPEED_M_S",
     "MAX_POSITION_M",
     "MAX_HEADING_RAD",
+    "MAX_SPIN_RAD_S",
+    "MAX_ICE_NAME_CHARS",
+    "DEFAULT_ICE",
 ]
 
 FORMAT = "curlbot-plan"
 """Value of ``meta["format"]`` in every plan file."""
-FORMAT_VERSION = 1
-"""The plan-file format version this module writes and reads."""
+FORMAT_VERSION = 2
+"""The plan-file format version this module writes."""
+READ_VERSIONS = (1, 2)
+"""The plan-file format versions this module reads."""
+DEFAULT_ICE = "paper"
+"""The ice of a plan whose file names none (every version 1 file): the paper's."""
 
 MAX_SAMPLES = 200_000
 """Most samples (rows of ``t``, ``base_pose``, ...) a plan file may hold. Real plans have a few
@@ -117,10 +145,29 @@ twice the length of a standard 45.7 m sheet, in any direction from the sheet fra
 MAX_HEADING_RAD = 2.0 * math.pi
 """Largest ``|heading|`` in [rad] of the planned release direction (any direction, either
 sign convention)."""
+MAX_SPIN_RAD_S = THROW_MAX_SPIN_RAD_S
+"""Largest ``|spin|`` in [rad/s] of a plan's throw: :data:`sim.throw.MAX_SPIN_RAD_S` (10 rad/s,
+1.6 turns a second; delivered stones turn at 0.2-2 rad/s)."""
+MAX_APPROACH_SAMPLES = 20_000
+"""Most samples of the approach (``approach_t``, ...). The planned approach has about 300 (0.01 s
+apart over 3 s); with it a legal file stays below :data:`MAX_TOTAL_BYTES`."""
+MAX_ICE_NAME_CHARS = 64
+"""Longest ice name in characters; the registered names (:data:`sim.ice.ICE_MODELS`) have at
+most ten."""
 
 _ARM_DOF = 6
 _REQUIRED = ("t", "base_pose", "arm_q", "stone_xy", "release_time", "release_state", "meta")
 _OPTIONAL = ("base_velocity", "arm_dq")
+_APPROACH = ("approach_t", "approach_arm_q", "approach_arm_dq")
+_VERSION_MEMBERS: dict[int, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    1: (_REQUIRED, _OPTIONAL),
+    2: ((*_REQUIRED, "spin", "ice"), (*_OPTIONAL, *_APPROACH)),
+}
+"""Each version's required and optional members."""
+_TEXT = ("meta", "ice")
+"""The members that are 0-d unicode arrays; the others are numeric."""
+_APPROACH_END_TOL_S = 1e-9
+"""Largest distance [s] between the approach's last time and the push's first, ``t[0]``."""
 _SHAPES: dict[str, tuple[str | int, ...]] = {
     "t": ("N",),
     "base_pose": ("N", 3),
@@ -130,9 +177,18 @@ _SHAPES: dict[str, tuple[str | int, ...]] = {
     "release_state": (4,),
     "base_velocity": ("N", 3),
     "arm_dq": ("N", _ARM_DOF),
+    "spin": (),
+    "approach_t": ("A",),
+    "approach_arm_q": ("A", _ARM_DOF),
+    "approach_arm_dq": ("A", _ARM_DOF),
 }
-"""Expected shape of each numeric member; a letter is a row count of at most MAX_SAMPLES."""
-_MEMBERS = {f"{key}.npy": key for key in (*_REQUIRED, *_OPTIONAL)}
+"""Expected shape of each numeric member; a letter is a row count (at most _ROWS[letter])."""
+_ROWS = {"N": MAX_SAMPLES, "M": MAX_SAMPLES, "A": MAX_APPROACH_SAMPLES}
+_MEMBERS = {
+    f"{key}.npy": key
+    for required, optional in _VERSION_MEMBERS.values()
+    for key in (*required, *optional)
+}
 
 _CHUNK_BYTES = 1 << 16
 """Decompressed bytes asked for per read: memory in flight beyond the member's bytes."""
@@ -167,6 +223,38 @@ raise ValueError, SyntaxError, tokenize.TokenError, RecursionError, MemoryError 
 parser is given at most ``_MAX_NPY_HEADER_BYTES`` of text, and any failure means: not npy."""
 
 
+class PlanApproach(NamedTuple):
+    """The arm-only approach to the grasp before the push, as a plan file holds it: the base at
+    rest at the plan's first pose, the hand open (:mod:`planning.approach`).
+
+    Attributes:
+        t: Times [s], shape (A,), strictly increasing, ending where the push starts.
+        arm_q: Arm joint angles [rad], shape (A, 6): the home first, the grasp last.
+        arm_dq: Arm joint velocities [rad/s], shape (A, 6): at rest at both ends.
+    """
+
+    t: np.ndarray
+    arm_q: np.ndarray
+    arm_dq: np.ndarray
+
+    @property
+    def duration_s(self) -> float:
+        """Its duration in [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    @classmethod
+    def from_segment(cls, segment: Any, end_s: float = 0.0) -> PlanApproach:
+        """The samples of a retimed approach (a :class:`~planning.retime.RetimedSegment`, whose
+        times run from 0 to its ``duration_s``), shifted to end at ``end_s`` [s]."""
+        t = np.asarray(segment.t, dtype=np.float64)
+        duration = float(segment.duration_s)
+        return cls(
+            float(end_s) - (duration - t),
+            np.asarray(segment.q, dtype=np.float64),
+            np.asarray(segment.dq, dtype=np.float64),
+        )
+
+
 @dataclass(frozen=True, eq=False)
 class PlanFile:
     """The content of a plan file.
@@ -174,10 +262,22 @@ class PlanFile:
     Attributes:
         trajectory: The time series the robot executes, with the planned release.
         meta: The parameters it was planned with (a JSON object; includes ``format_version``).
+        spin_rad_s: The throw's spin omega0 [rad/s] (0 for a version 1 file).
+        ice: The name of the ice the stone glides on (``"paper"`` for a version 1 file).
+        approach: The approach to the grasp before the push, or None if the file has none
+            (every version 1 file).
     """
 
     trajectory: Trajectory
     meta: dict[str, Any]
+    spin_rad_s: float = 0.0
+    ice: str = DEFAULT_ICE
+    approach: PlanApproach | None = None
+
+    @property
+    def format_version(self) -> int:
+        """The format version of the file it was read from (as its meta says)."""
+        return int(self.meta.get("format_version", FORMAT_VERSION))
 
     def check(self, samples_per_segment: int = 2000) -> PlanCheck:
         """Re-sample the saved plan densely and report its limit ratios, release errors and the
@@ -186,7 +286,9 @@ class PlanFile:
 
         The plan's segments are rebuilt from the samples and ``meta`` (the robot, stone, sheet,
         throw and segment times it was planned with): the push and the braking from their
-        samples, the retraction from the robot model (:mod:`planning._file_check`).
+        samples, the retraction from the robot model (:mod:`planning._file_check`). An approach
+        in the file must be the robot's approach from its first sample (rebuilt the same way);
+        it is not part of the result, as it is not of ``ThrowPlan.check``.
 
         Args:
             samples_per_segment: Least number of samples per segment (as for ``ThrowPlan``).
@@ -199,6 +301,27 @@ class PlanFile:
         from planning._file_check import check_plan_file
 
         return check_plan_file(self, samples_per_segment)
+
+    def approach_segment(self) -> RetimedSegment:
+        """The file's approach rebuilt from the robot model and checked against its samples:
+        a :class:`~planning.retime.RetimedSegment` for :meth:`planning.plan.ThrowPlan.series`,
+        ``plot`` and ``to_html``.
+
+        Raises:
+            PlanFileError: if the file has no approach, its meta no robot, or its samples are
+                not the robot's approach (:mod:`planning._file_check`).
+        """
+        from planning._file_check import plan_file_approach
+
+        return plan_file_approach(self)
+
+    def save(self, path: str | os.PathLike) -> str:
+        """Write this plan (trajectory, meta, spin, ice and approach) to ``path`` in the current
+        format version (:func:`save_plan_file`); return the path written."""
+        meta = {k: v for k, v in self.meta.items() if k not in ("format", "format_version")}
+        return save_plan_file(
+            path, self.trajectory, meta, spin=self.spin_rad_s, ice=self.ice, approach=self.approach
+        )
 
 
 class _Refused(Exception):
@@ -316,10 +439,10 @@ def _parse_meta(text: str, name: str) -> dict[str, Any]:
         raise PlanFileError(
             f"{name!r}: 'meta' format_version must be an integer, got {json.dumps(version)[:40]}"
         )
-    if version != FORMAT_VERSION:
+    if version not in READ_VERSIONS:
+        readable = " and ".join(str(v) for v in READ_VERSIONS)
         raise PlanFileError(
-            f"{name!r} has plan format version {version!r}; this curlbot reads version "
-            f"{FORMAT_VERSION}"
+            f"{name!r} has plan format version {version!r}; this curlbot reads versions {readable}"
         )
     return meta
 
@@ -519,9 +642,9 @@ def _numeric(data: bytearray, key: str, name: str) -> np.ndarray:
         raise _invalid(
             name, f"{key!r} must be float of shape {_shape_text(spec)}, got {dtype.str} {shape}"
         )
-    if spec and isinstance(spec[0], str) and shape[0] > MAX_SAMPLES:
+    if spec and isinstance(spec[0], str) and shape[0] > _ROWS[spec[0]]:
         raise _invalid(
-            name, f"{key!r} has {shape[0]} samples; a plan file has at most {MAX_SAMPLES}"
+            name, f"{key!r} has {shape[0]} samples; a plan file has at most {_ROWS[spec[0]]}"
         )
     count = math.prod(shape)
     if count * dtype.itemsize != len(data) - offset:
@@ -538,28 +661,30 @@ def _numeric(data: bytearray, key: str, name: str) -> np.ndarray:
     return a
 
 
-def _meta_text(data: bytearray, name: str) -> str:
+def _text(data: bytearray, key: str, name: str, max_chars: int) -> str:
+    """The 0-d unicode array of member ``key`` as text, after checking its header."""
     try:
-        shape, _, dtype, offset = _npy_header(data, "meta")
+        shape, _, dtype, offset = _npy_header(data, key)
     except _Refused as e:
         raise _unreadable(name, str(e)) from e
+    what = "a JSON string" if key == "meta" else "a text string"
     if shape != () or dtype.kind != "U" or dtype.fields is not None:
-        raise PlanFileError(f"{name!r}: 'meta' must be a JSON string, got {dtype.str} {shape}")
-    if dtype.itemsize > 4 * MAX_META_CHARS:
+        raise PlanFileError(f"{name!r}: {key!r} must be {what}, got {dtype.str} {shape}")
+    if dtype.itemsize > 4 * max_chars:
         raise PlanFileError(
-            f"{name!r}: 'meta' has {dtype.itemsize // 4} characters; at most {MAX_META_CHARS}"
+            f"{name!r}: {key!r} has {dtype.itemsize // 4} characters; at most {max_chars}"
         )
     if len(data) - offset != dtype.itemsize:
         raise _unreadable(
             name,
-            f"member 'meta.npy' holds {len(data) - offset} data bytes but its header declares "
+            f"member '{key}.npy' holds {len(data) - offset} data bytes but its header declares "
             f"{dtype.itemsize}",
         )
     codec = "utf-32-be" if dtype.byteorder == ">" else "utf-32-le"
     try:
         return bytes(data[offset:]).decode(codec).rstrip("\0")
     except UnicodeDecodeError as e:
-        raise PlanFileError(f"{name!r}: 'meta' is not valid unicode text") from e
+        raise PlanFileError(f"{name!r}: {key!r} is not valid unicode text") from e
 
 
 # --- content ------------------------------------------------------------------------------------
@@ -604,6 +729,80 @@ def _check_content(arrays: Mapping[str, np.ndarray], name: str) -> None:
             raise _invalid(
                 name, f"{label} {value:.6g} {unit} is outside [{low:g}, {high:g}] {unit}"
             )
+    _check_approach(arrays, name)
+
+
+def _check_approach(arrays: Mapping[str, np.ndarray], name: str) -> None:
+    """The approach's members: all or none, rows that agree, times that end at ``t[0]``."""
+    present = [key for key in _APPROACH if key in arrays]
+    if not present:
+        return
+    if len(present) != len(_APPROACH):
+        missing = ", ".join(key for key in _APPROACH if key not in arrays)
+        raise _invalid(name, f"the approach lacks {missing} (it has {', '.join(present)})")
+    ta = arrays["approach_t"]
+    for key in _APPROACH[1:]:
+        if arrays[key].shape[0] != ta.shape[0]:
+            raise _invalid(
+                name, f"{key!r} has {arrays[key].shape[0]} rows, 'approach_t' has {ta.shape[0]}"
+            )
+    if ta.shape[0] < 2:
+        raise _invalid(name, f"'approach_t' has {ta.shape[0]} samples; an approach has at least 2")
+    if np.any(np.diff(ta) <= 0.0):
+        raise _invalid(name, "'approach_t' is not strictly increasing")
+    duration = float(ta[-1] - ta[0])
+    if duration > MAX_DURATION_S:
+        raise _invalid(
+            name,
+            f"the approach lasts {duration:.6g} s; a plan file's lasts at most "
+            f"{MAX_DURATION_S:g} s",
+        )
+    end, start = float(ta[-1]), float(arrays["t"][0])
+    if abs(end - start) > _APPROACH_END_TOL_S:
+        raise _invalid(
+            name,
+            f"the approach ends at {end:.9g} s, not where the push starts ('t' starts at "
+            f"{start:.9g} s)",
+        )
+
+
+def _throw_spin(meta: Mapping[str, Any]) -> float | None:
+    """``meta["throw"]["spin"]`` if it is a number, else None."""
+    throw = meta.get("throw")
+    spin = throw.get("spin") if isinstance(throw, dict) else None
+    if isinstance(spin, int | float) and not isinstance(spin, bool):
+        return float(spin)
+    return None
+
+
+def _check_throw_members(spin: float, ice: str, meta: Mapping[str, Any]) -> None:
+    """Raise _Refused unless ``spin`` and ``ice`` are in range and agree with ``meta``."""
+    if not -MAX_SPIN_RAD_S <= spin <= MAX_SPIN_RAD_S:
+        raise _Refused(
+            f"spin {spin:.6g} rad/s is outside [{-MAX_SPIN_RAD_S:g}, {MAX_SPIN_RAD_S:g}] rad/s"
+        )
+    if len(ice) > MAX_ICE_NAME_CHARS:
+        raise _Refused(f"'ice' has {len(ice)} characters; at most {MAX_ICE_NAME_CHARS}")
+    from sim.ice import ICE_MODELS
+
+    if ice not in ICE_MODELS:
+        raise _Refused(
+            f"the ice {ice[:MAX_ICE_NAME_CHARS]!r} is none of the known ices "
+            f"({', '.join(sorted(ICE_MODELS))})"
+        )
+    planned = _throw_spin(meta)
+    if planned is not None and planned != spin:
+        raise _Refused(f"spin {spin!r} rad/s is not the spin {planned!r} of its meta's throw")
+    if "ice" in meta and meta["ice"] != ice:
+        raise _Refused(
+            f"its ice {ice!r} is not its meta's ice {json.dumps(meta['ice'])[:MAX_ICE_NAME_CHARS]}"
+        )
+
+
+def _approach(arrays: Mapping[str, np.ndarray]) -> PlanApproach | None:
+    if "approach_t" not in arrays:
+        return None
+    return PlanApproach(arrays["approach_t"], arrays["approach_arm_q"], arrays["approach_arm_dq"])
 
 
 def _trajectory(arrays: Mapping[str, np.ndarray], name: str) -> Trajectory:
@@ -626,8 +825,17 @@ def _trajectory(arrays: Mapping[str, np.ndarray], name: str) -> Trajectory:
 # --- public API ---------------------------------------------------------------------------------
 
 
-def save_plan_file(path: str | os.PathLike, trajectory: Trajectory, meta: dict[str, Any]) -> str:
-    """Write ``trajectory`` and ``meta`` to ``path`` (``.npz`` appended if missing).
+def save_plan_file(
+    path: str | os.PathLike,
+    trajectory: Trajectory,
+    meta: dict[str, Any],
+    *,
+    spin: float | None = None,
+    ice: str | None = None,
+    approach: PlanApproach | RetimedSegment | None = None,
+) -> str:
+    """Write ``trajectory`` and ``meta`` to ``path`` (``.npz`` appended if missing), format
+    version :data:`FORMAT_VERSION`.
 
     The file appears complete or not at all: it is written to a temporary file in the same
     folder, which then replaces ``path``.
@@ -637,14 +845,21 @@ def save_plan_file(path: str | os.PathLike, trajectory: Trajectory, meta: dict[s
         trajectory: A trajectory with six arm joints, within the caps of this module.
         meta: JSON-serialisable planning parameters (finite numbers only); ``format`` and
             ``format_version`` are set.
+        spin: The throw's spin omega0 [rad/s]; default ``meta["throw"]["spin"]``, else 0.
+        ice: The ice's name (:func:`sim.ice.get_ice`); default ``meta["ice"]``, else
+            ``"paper"``.
+        approach: The approach before the push: its samples, or the retimed segment of
+            :func:`planning.approach.approach_segment` (times from 0), placed to end at
+            ``trajectory.t[0]``; None (the default) writes none.
 
     Returns:
         The path written.
 
     Raises:
         PlanFileError: if the trajectory does not have six arm joints or exceeds a cap,
-            ``meta`` is not JSON (or holds NaN or inf, or exceeds a cap), or the file cannot be
-            written (e.g. its folder does not exist).
+            ``meta`` is not JSON (or holds NaN or inf, or exceeds a cap), the spin, ice or
+            approach is invalid or disagrees with ``meta``, or the file cannot be written
+            (e.g. its folder does not exist).
     """
     try:
         path = os.fsdecode(os.fspath(path))
@@ -664,7 +879,26 @@ def save_plan_file(path: str | os.PathLike, trajectory: Trajectory, meta: dict[s
         )
     except (TypeError, ValueError, RecursionError) as e:
         raise PlanFileError(_one_line(f"meta is not JSON-serialisable: {e}")) from e
-    _parse_meta(text, path)
+    parsed = _parse_meta(text, path)
+    arrays = _arrays_to_save(trajectory, text)
+    arrays.update(_throw_members(path, parsed, spin, ice))
+    if approach is not None:
+        if not isinstance(approach, PlanApproach):
+            approach = PlanApproach.from_segment(approach, float(trajectory.t[0]))
+        for key, values in zip(_APPROACH, approach, strict=True):
+            arrays[key] = np.asarray(values, dtype=np.float64)
+    for key, cap in (("t", MAX_SAMPLES), ("approach_t", MAX_APPROACH_SAMPLES)):
+        if key in arrays and arrays[key].shape[0] > cap:
+            raise PlanFileError(
+                f"{path!r}: {key!r} has {arrays[key].shape[0]} samples; a plan file has at "
+                f"most {cap}"
+            )
+    _check_content(arrays, path)
+    _write_atomically(path, arrays)
+    return path
+
+
+def _arrays_to_save(trajectory: Trajectory, meta_text: str) -> dict[str, np.ndarray]:
     r = trajectory.release
     arrays: dict[str, np.ndarray] = {
         "t": trajectory.t,
@@ -673,19 +907,36 @@ def save_plan_file(path: str | os.PathLike, trajectory: Trajectory, meta: dict[s
         "stone_xy": trajectory.stone_xy,
         "release_time": np.array(trajectory.release_time_s, dtype=np.float64),
         "release_state": np.array([r.x_m, r.y_m, r.speed_m_s, r.heading_rad]),
-        "meta": np.array(text),
+        "meta": np.array(meta_text),
     }
     if trajectory.base_velocity is not None and trajectory.arm_dq is not None:  # both or neither
         arrays["base_velocity"] = trajectory.base_velocity
         arrays["arm_dq"] = trajectory.arm_dq
-    if trajectory.t.shape[0] > MAX_SAMPLES:
+    return arrays
+
+
+def _throw_members(
+    path: str, meta: Mapping[str, Any], spin: Any, ice: Any
+) -> dict[str, np.ndarray]:
+    """The ``spin`` and ``ice`` members to write (defaults from ``meta``), checked."""
+    if spin is None:
+        spin = _throw_spin(meta) or 0.0
+    if ice is None:
+        ice = meta["ice"] if isinstance(meta.get("ice"), str) else DEFAULT_ICE
+    if isinstance(spin, bool) or not isinstance(spin, int | float | np.floating | np.integer):
+        raise PlanFileError(f"spin must be a real number [rad/s], got {type(spin).__name__}")
+    spin = float(spin)
+    if not math.isfinite(spin):
         raise PlanFileError(
-            f"{path!r}: the plan has {trajectory.t.shape[0]} samples; a plan file has at most "
-            f"{MAX_SAMPLES}"
+            f"spin must be finite, in [-{MAX_SPIN_RAD_S:g}, {MAX_SPIN_RAD_S:g}] rad/s, got {spin!r}"
         )
-    _check_content(arrays, path)
-    _write_atomically(path, arrays)
-    return path
+    if not isinstance(ice, str):
+        raise PlanFileError(f"ice must be an ice's name (a str), got {type(ice).__name__}")
+    try:
+        _check_throw_members(spin, ice, meta)
+    except _Refused as e:
+        raise PlanFileError(_one_line(f"cannot write {path!r}: {e}")) from e
+    return {"spin": np.array(spin, dtype=np.float64), "ice": np.array(ice)}
 
 
 def _write_atomically(path: str, arrays: dict[str, np.ndarray]) -> None:
@@ -719,19 +970,42 @@ def _write_atomically(path: str, arrays: dict[str, np.ndarray]) -> None:
 
 
 def load_plan_file(path: str | os.PathLike) -> PlanFile:
-    """Read a plan file written by :func:`save_plan_file`, trusting nothing in it.
+    """Read a plan file written by :func:`save_plan_file` (format version 2) or a version 1
+    file, trusting nothing in it.
 
     Raises:
         PlanFileError: if ``path`` is not a path, the file is missing, not a plan file, corrupt,
-            exceeds a cap of this module, lacks a member, holds an unknown one, has a wrong
-            dtype or shape, a non-finite value, a value out of its physical range, bad meta or
-            another format version. The message is one line naming the file.
+            exceeds a cap of this module, lacks a member, holds an unknown one (or one its
+            version has not), has a wrong dtype or shape, a non-finite value, a value out of its
+            physical range (a spin beyond :data:`MAX_SPIN_RAD_S`, an unknown ice), bad meta,
+            a spin or ice that its meta contradicts, or another format version. The message is
+            one line naming the file.
     """
     name, members = _read_members(path)
     missing = [key for key in _REQUIRED if key not in members]
     if missing:
         raise PlanFileError(f"{name!r} lacks the key(s) {', '.join(missing)}")
-    meta = _parse_meta(_meta_text(members.pop("meta"), name), name)
+    meta = _parse_meta(_text(members.pop("meta"), "meta", name, MAX_META_CHARS), name)
+    version = meta["format_version"]
+    required, optional = _VERSION_MEMBERS[version]
+    for key in members:
+        if key not in required and key not in optional:
+            raise _unreadable(
+                name, f"it holds the member '{key}.npy', which format version {version} has not"
+            )
+    missing = [key for key in required if key not in members and key != "meta"]
+    if missing:
+        raise PlanFileError(
+            f"{name!r} lacks the key(s) {', '.join(missing)} of format version {version}"
+        )
+    ice = DEFAULT_ICE
+    if "ice" in members:
+        ice = _text(members.pop("ice"), "ice", name, MAX_ICE_NAME_CHARS)
     arrays = {key: _numeric(data, key, name) for key, data in members.items()}
+    spin = float(arrays.pop("spin", 0.0))
     _check_content(arrays, name)
-    return PlanFile(_trajectory(arrays, name), meta)
+    try:
+        _check_throw_members(spin, ice, meta)
+    except _Refused as e:
+        raise PlanFileError(_one_line(f"{name!r}: {e}")) from e
+    return PlanFile(_trajectory(arrays, name), meta, spin, ice, _approach(arrays))

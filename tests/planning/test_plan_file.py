@@ -72,10 +72,12 @@ def _rewrite(tmp_path, **changes):
     return out
 
 
-def test_other_version_raises(tmp_path):
-    """A file declaring format version 2 is refused, naming both versions."""
-    meta = json.dumps({"format": "curlbot-plan", "format_version": 2})
-    with pytest.raises(PlanFileError, match="version 2; this curlbot reads version 1"):
+@pytest.mark.parametrize("version", [0, 3, 99])
+def test_other_version_raises(tmp_path, version):
+    """A file declaring a format version other than 1 and 2 is refused, naming the versions."""
+    meta = json.dumps({"format": "curlbot-plan", "format_version": version})
+    match = f"version {version}; this curlbot reads versions 1 and 2"
+    with pytest.raises(PlanFileError, match=match):
         load_plan_file(_rewrite(tmp_path, meta=np.array(meta)))
 
 

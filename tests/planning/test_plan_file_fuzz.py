@@ -49,6 +49,11 @@ KNOWN = (
     "meta",
     "base_velocity",
     "arm_dq",
+    "spin",
+    "ice",
+    "approach_t",
+    "approach_arm_q",
+    "approach_arm_dq",
 )
 
 
@@ -71,7 +76,24 @@ def _arrays() -> dict[str, np.ndarray]:
     }
 
 
+def _arrays_v2() -> dict[str, np.ndarray]:
+    """The members of a small valid version 2 plan: version 1's, spin, ice and an approach."""
+    rng = np.random.default_rng(13)
+    arrays = _arrays()
+    meta = {"throw": {"x0": 3.3, "speed": 1.1, "spin": -1.5}, "format": FORMAT}
+    return {
+        **arrays,
+        "meta": np.array(json.dumps({**meta, "format_version": 2})),
+        "spin": np.float64(-1.5),
+        "ice": np.array("fcv1"),
+        "approach_t": arrays["t"][0] - np.array([1.2, 0.8, 0.4, 0.0]),
+        "approach_arm_q": rng.normal(size=(4, 6)),
+        "approach_arm_dq": rng.normal(size=(4, 6)),
+    }
+
+
 ARRAYS = _arrays()
+ARRAYS_V2 = _arrays_v2()
 
 
 def _npy(array: np.ndarray, allow_pickle: bool = False) -> bytes:
@@ -89,9 +111,14 @@ def _zip(members: dict[str, bytes], compression: int = zipfile.ZIP_DEFLATED) -> 
 
 
 VALID_MEMBERS = {f"{k}.npy": _npy(v) for k, v in ARRAYS.items()}
+VALID_MEMBERS_V2 = {f"{k}.npy": _npy(v) for k, v in ARRAYS_V2.items()}
+MEMBERS_OF = {1: VALID_MEMBERS, 2: VALID_MEMBERS_V2}
+"""The valid members of each format version."""
 VALID_FILES = {
     "deflated": _zip(VALID_MEMBERS),
     "stored": _zip(VALID_MEMBERS, zipfile.ZIP_STORED),
+    "v2 deflated": _zip(VALID_MEMBERS_V2),
+    "v2 stored": _zip(VALID_MEMBERS_V2, zipfile.ZIP_STORED),
 }
 
 
@@ -129,15 +156,28 @@ def _contract(path, data: bytes) -> PlanFile | PlanFileError:
 
 def _assert_valid(plan: PlanFile) -> None:
     """What a loaded plan guarantees: a Trajectory (validated on construction) of six finite
-    float64 arm joints and a JSON meta of this format version (an int, not a bool)."""
+    float64 arm joints, a JSON meta of a version it reads (an int, not a bool), a finite spin
+    within 10 rad/s, a known ice, and an approach (if any) that ends where the push starts."""
+    from sim.ice import ICE_MODELS
+
     assert isinstance(plan.trajectory, Trajectory)
     tr = plan.trajectory
     assert tr.n_arm_joints == 6
     for a in (tr.t, tr.base_pose, tr.arm_q, tr.stone_xy):
         assert a.dtype == np.float64 and np.all(np.isfinite(a))
     assert plan.meta["format"] == FORMAT
-    assert type(plan.meta["format_version"]) is int and plan.meta["format_version"] == 1
+    version = plan.meta["format_version"]
+    assert type(version) is int and version in (1, 2)
     assert 0.0 <= tr.release.speed_m_s <= 10.0
+    assert isinstance(plan.spin_rad_s, float) and abs(plan.spin_rad_s) <= 10.0
+    assert plan.ice in ICE_MODELS
+    if version == 1:
+        assert plan.spin_rad_s == 0.0 and plan.ice == "paper" and plan.approach is None
+    if plan.approach is not None:
+        a = plan.approach
+        assert a.t.shape[0] >= 2 and a.arm_q.shape == a.arm_dq.shape == (a.t.shape[0], 6)
+        assert np.all(np.diff(a.t) > 0.0) and abs(a.t[-1] - tr.t[0]) <= 1e-9
+        assert all(np.all(np.isfinite(x)) for x in a)
 
 
 def _cli_reports_one_error_line(path) -> None:
@@ -216,6 +256,7 @@ _CONTENT = st.one_of(
     st.binary(max_size=300),
     st.just(_npy(np.array([{"x": 1}], dtype=object), allow_pickle=True)),
     st.sampled_from(sorted(VALID_MEMBERS.values())),
+    st.sampled_from(sorted(VALID_MEMBERS_V2.values())),
 )
 _NAMES = st.sampled_from([f"{k}.npy" for k in KNOWN]) | st.text(
     st.characters(exclude_categories=("Cs",), exclude_characters="\0"), min_size=1, max_size=12
@@ -227,12 +268,14 @@ _NAMES = st.sampled_from([f"{k}.npy" for k in KNOWN]) | st.text(
     changes=st.dictionaries(_NAMES, st.none() | _CONTENT, min_size=1, max_size=3),
     compression=st.sampled_from([zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED]),
     velocities=st.booleans(),
+    version=st.sampled_from([1, 2]),
 )
-def test_hostile_members_meet_the_contract(target, changes, compression, velocities):
-    """Valid members (with or without the optional velocities, so that an added member does
-    not always exceed the member count) with some replaced (arrays of any shape, values and
-    dtype; forged npy headers; random bytes; pickles), removed or added under any name."""
-    members = dict(VALID_MEMBERS)
+def test_hostile_members_meet_the_contract(target, changes, compression, velocities, version):
+    """Valid members of either version (with or without the optional velocities, so that an
+    added member does not always exceed the member count) with some replaced (arrays of any
+    shape, values and dtype; forged npy headers; random bytes; pickles), removed or added
+    under any name."""
+    members = dict(MEMBERS_OF[version])
     if not velocities:
         del members["base_velocity.npy"], members["arm_dq.npy"]
     for name, content in changes.items():
@@ -253,7 +296,13 @@ _JSON = st.recursive(
     max_leaves=20,
 )
 _VERSION = st.one_of(
-    st.just(1), st.booleans(), st.integers(-3, 3), st.floats(), st.text(max_size=3), st.none()
+    st.just(1),
+    st.just(2),
+    st.booleans(),
+    st.integers(-3, 3),
+    st.floats(),
+    st.text(max_size=3),
+    st.none(),
 )
 
 
@@ -278,14 +327,14 @@ def _meta_text(draw) -> str:
 
 
 @settings(max_examples=120, suppress_health_check=[HealthCheck.too_slow])
-@given(text=_meta_text())
-def test_hostile_meta_meets_the_contract(target, text):
-    """Any meta text: refused unless it is a JSON object of this format and an int version 1,
-    within the depth cap, with finite numbers only."""
-    members = {**VALID_MEMBERS, "meta.npy": _npy(np.array(text))}
+@given(text=_meta_text(), version=st.sampled_from([1, 2]))
+def test_hostile_meta_meets_the_contract(target, text, version):
+    """Any meta text on the members of either version: refused unless it is a JSON object of
+    this format and the members' int version, within the depth cap, with finite numbers only."""
+    members = {**MEMBERS_OF[version], "meta.npy": _npy(np.array(text))}
     outcome = _contract(target, _zip(members))
     if isinstance(outcome, PlanFile):
-        assert json.loads(text)["format_version"] == 1
+        assert json.loads(text)["format_version"] == version
 
 
 # --- through the command line -------------------------------------------------------------------

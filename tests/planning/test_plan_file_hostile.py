@@ -660,3 +660,158 @@ def test_other_float_layouts_load_to_the_same_values(tmp_path):
     assert np.array_equal(plan.trajectory.base_pose, arrays["base_pose"])
     assert np.array_equal(plan.trajectory.arm_dq, arrays["arm_dq"])
     assert np.array_equal(plan.trajectory.arm_q, f32.astype(np.float64))
+
+
+# --- format version 2: spin, ice, approach -----------------------------------------------------
+
+
+def _arrays_v2(**meta) -> dict:
+    """The members of a valid version 2 plan file: version 1's, the spin, the ice and an
+    approach of five samples ending at the push's start."""
+    tr = _trajectory()
+    arrays = _arrays(tr)
+    text = json.dumps({**META, **meta, "format": "curlbot-plan", "format_version": 2})
+    rng = np.random.default_rng(5)
+    return {
+        **arrays,
+        "meta": np.array(text),
+        "spin": np.float64(0.5),
+        "ice": np.array("wcf"),
+        "approach_t": tr.t[0] - np.array([2.0, 1.5, 1.0, 0.5, 0.0]),
+        "approach_arm_q": rng.normal(size=(5, 6)),
+        "approach_arm_dq": rng.normal(size=(5, 6)),
+    }
+
+
+def _savez_v2(path: Path, meta: dict | None = None, **changes) -> Path:
+    """np.savez a valid version 2 plan with some members replaced (None: removed)."""
+    arrays = {**_arrays_v2(**(meta or {})), **changes}
+    np.savez(path, **{k: v for k, v in arrays.items() if v is not None})
+    return path
+
+
+def test_valid_version_2_file_loads(tmp_path):
+    """The version 2 members load: the spin, the ice, the approach's samples bit for bit."""
+    arrays = _arrays_v2()
+    plan = load_plan_file(_savez_v2(tmp_path / "p.npz"))
+    assert plan.format_version == 2 and plan.spin_rad_s == 0.5 and plan.ice == "wcf"
+    assert plan.approach is not None
+    keys = ("approach_t", "approach_arm_q", "approach_arm_dq")
+    for key, got in zip(keys, plan.approach, strict=True):
+        assert got.tobytes() == arrays[key].tobytes(), key
+    without = load_plan_file(
+        _savez_v2(tmp_path / "q.npz", approach_t=None, approach_arm_q=None, approach_arm_dq=None)
+    )
+    assert without.approach is None
+
+
+_A = 5
+_BAD_V2 = {
+    "NaN spin": (dict(spin=np.float64(np.nan)), {}, "'spin' holds NaN or inf"),
+    "inf spin": (dict(spin=np.float64(-np.inf)), {}, "'spin' holds NaN or inf"),
+    "spin beyond 10 rad/s": (
+        dict(spin=np.float64(10.001)),
+        {},
+        r"spin 10.001 rad/s is outside \[-10, 10\] rad/s",
+    ),
+    "spin below -10 rad/s": (dict(spin=np.float64(-1e300)), {}, "spin -1e.300 rad/s is outside"),
+    "spin as a vector": (dict(spin=np.zeros(1)), {}, r"'spin' must be float of shape \(\)"),
+    "spin as text": (dict(spin=np.array("0.5")), {}, r"'spin' must be float of shape \(\)"),
+    "complex spin": (dict(spin=np.complex128(0.5)), {}, "'spin' must be float"),
+    "spin unlike the throw's": (
+        {},
+        {"throw": {"spin": 0.25}},
+        "spin 0.5 rad/s is not the spin 0.25 of its meta's throw",
+    ),
+    "unknown ice": (dict(ice=np.array("glass")), {}, "the ice 'glass' is none of the known ices"),
+    "empty ice name": (dict(ice=np.array("")), {}, "the ice '' is none of the known ices"),
+    "long ice name": (dict(ice=np.array("w" * 5000)), {}, "'ice' has 5000 characters; at most 64"),
+    "ice as a number": (dict(ice=np.float64(1.0)), {}, "'ice' must be a text string"),
+    "ice as a list": (dict(ice=np.array(["wcf"])), {}, "'ice' must be a text string"),
+    "ice unlike meta's": (dict(), {"ice": "fcv1"}, "its ice 'wcf' is not its meta's ice"),
+    "no spin": (dict(spin=None), {}, "lacks the key.s. spin of format version 2"),
+    "no ice": (dict(ice=None), {}, "lacks the key.s. ice of format version 2"),
+    "half an approach": (dict(approach_arm_dq=None), {}, "the approach lacks approach_arm_dq"),
+    "approach rows disagree": (
+        dict(approach_arm_q=np.zeros((_A - 1, 6))),
+        {},
+        "'approach_arm_q' has 4 rows, 'approach_t' has 5",
+    ),
+    "approach of one sample": (
+        dict(
+            approach_t=np.zeros(1),
+            approach_arm_q=np.zeros((1, 6)),
+            approach_arm_dq=np.zeros((1, 6)),
+        ),
+        {},
+        "'approach_t' has 1 samples; an approach has at least 2",
+    ),
+    "approach going back in time": (
+        dict(approach_t=np.array([-2.0, -1.0, -1.5, -0.5, 0.0])),
+        {},
+        "'approach_t' is not strictly increasing",
+    ),
+    "approach ending before the push": (
+        dict(approach_t=np.array([-2.0, -1.5, -1.0, -0.5, -1e-6])),
+        {},
+        "the approach ends at -1e-06 s, not where the push starts",
+    ),
+    "approach lasting 200 s": (
+        dict(approach_t=np.array([-200.0, -1.5, -1.0, -0.5, 0.0])),
+        {},
+        f"the approach lasts 200 s; a plan file's lasts at most {MAX_DURATION_S:g} s",
+    ),
+    "NaN in the approach": (
+        dict(approach_arm_q=np.full((_A, 6), np.nan)),
+        {},
+        "'approach_arm_q' holds NaN or inf",
+    ),
+    "approach of 5 columns": (
+        dict(approach_arm_dq=np.zeros((_A, 5))),
+        {},
+        r"'approach_arm_dq' must be float of shape \(A, 6\)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_BAD_V2))
+def test_bad_version_2_members_are_refused(tmp_path, case):
+    """Every version 2 member is checked: a non-finite, out-of-range or mis-shaped spin, an
+    unknown or malformed ice, spin and ice against meta, and the approach's members (all or
+    none, rows, times that increase and end at the push's start, finite values)."""
+    changes, meta, match = _BAD_V2[case]
+    _refused(_savez_v2(tmp_path / "p.npz", meta, **changes), match)
+
+
+@pytest.mark.parametrize("key", ["spin", "ice", "approach_t"])
+def test_version_2_members_in_a_version_1_file_are_refused(tmp_path, key):
+    """A version 1 file holding a member of version 2 is refused, naming it."""
+    _refused(
+        _savez(tmp_path / "p.npz", **{key: _arrays_v2()[key]}),
+        f"member '{key}.npy', which format version 1 has not",
+    )
+
+
+def test_approach_declaring_a_huge_shape_is_refused_before_allocating(tmp_path):
+    """An approach header declaring more than MAX_APPROACH_SAMPLES rows is refused from the
+    header alone."""
+    path = tmp_path / "p.npz"
+    entries = [
+        {"name": f"{k}.npy", "data": _npy(v)}
+        for k, v in _arrays_v2().items()
+        if k != "approach_arm_q"
+    ]
+    member = _npy_lying("<f8", (10**9, 6), bytes(96))
+    path.write_bytes(_raw_zip([*entries, {"name": "approach_arm_q.npy", "data": member}]))
+    cap = plan_file.MAX_APPROACH_SAMPLES
+    _refused(path, f"'approach_arm_q' has 1000000000 samples; a plan file has at most {cap}")
+
+
+def test_ice_header_declaring_a_huge_text_is_refused_before_reading(tmp_path):
+    """An ice member declaring 100,000 characters (and holding none) is refused from its
+    header, before its data is read."""
+    path = tmp_path / "p.npz"
+    entries = [{"name": f"{k}.npy", "data": _npy(v)} for k, v in _arrays_v2().items() if k != "ice"]
+    member = _npy_lying("<U100000", (), b"")
+    path.write_bytes(_raw_zip([*entries, {"name": "ice.npy", "data": member}]))
+    _refused(path, "'ice' has 100000 characters; at most 64")
