@@ -22,6 +22,7 @@ import pinocchio as pin
 
 from planning.retime import RetimedSegment
 from planning.wheels import wheel_force_sum, wheel_traction_ratios
+from planning.wrist import band_torque_n_m
 from robots.angles import a_from_angle_accelerations, q_from_angles, v_from_angle_rates
 from robots.model import STONE_FRAME
 from sim.params import GRAVITY, Sheet
@@ -162,6 +163,8 @@ class PlanCheck(NamedTuple):
         total_traction_ratio: Sum of the four wheel-force norms over F_m_h.
         footprint_margin_m: Smallest distance [m] from the base's footprint (wheels and
             chassis) to a side line over the whole plan; >= 0 while it stays on the sheet.
+        release_spin_error_rad_s: |stone spin - omega0| at the release in [rad/s] (the held
+            stone's angular velocity about the vertical).
     """
 
     traction_ratio: float
@@ -176,6 +179,7 @@ class PlanCheck(NamedTuple):
     min_stone_gap_m: float
     total_traction_ratio: float
     footprint_margin_m: float
+    release_spin_error_rad_s: float = 0.0
 
     @property
     def max_ratio(self) -> float:
@@ -207,6 +211,7 @@ class PartSamples(NamedTuple):
         stone_xyz_m: The stone-centre frame (the held stone, or where the open hand would hold
             it) in the sheet frame [m], shape (K, 3).
         stone_velocity_m_s: Its velocity in the sheet frame [m/s], shape (K, 3).
+        stone_spin_rad_s: Its angular velocity about the vertical [rad/s], shape (K,).
         wheel_traction_ratio: Each wheel's traction ratio |f_i| / (mu N_i), shape (K, 4).
         footprint_y_m: Sheet y of the base's footprint corners [m], shape (K, corners).
     """
@@ -219,6 +224,7 @@ class PartSamples(NamedTuple):
     arm_torque_n_m: np.ndarray
     stone_xyz_m: np.ndarray
     stone_velocity_m_s: np.ndarray
+    stone_spin_rad_s: np.ndarray
     wheel_traction_ratio: np.ndarray
     footprint_y_m: np.ndarray
 
@@ -227,7 +233,8 @@ def sample_part(robot, part: Segment, throw: Throw, ts) -> PartSamples:
     """Evaluate ``part`` at times ``ts`` [s] with Pinocchio's inverse dynamics.
 
     ``robot`` is a PlanningRobot. A held part includes the stone's payload and the ice's force
-    on it (weight up, sliding friction F_s_h against phi0 of ``throw``).
+    on it (weight up, sliding friction F_s_h against phi0 of ``throw``) and, when it turns, the
+    running band's friction torque (:func:`planning.wrist.band_torque_n_m`).
     """
     spec, stone = robot.spec, robot.stone
     e = np.array(throw.velocity) / max(throw.speed, 1e-300)
@@ -245,22 +252,25 @@ def sample_part(robot, part: Segment, throw: Throw, ts) -> PartSamples:
     forward = rate[:, 0] * np.cos(pose[:, 2]) + rate[:, 1] * np.sin(pose[:, 2])
     w_half = 0.5 * spec.track_width_m
     wheel = np.column_stack([forward - w_half * rate[:, 2], forward + w_half * rate[:, 2]])
-    taus, stone_pts, stone_vel, support = [], [], [], []
+    taus, stone_pts, stone_vel, stone_spin, support = [], [], [], [], []
     for qi, vi, ai in zip(qs, vs, accs, strict=True):
         pin.forwardKinematics(model, data, qi, vi, ai)
         pin.updateFramePlacements(model, data)
         p_stone = data.oMf[frame].translation.copy()
         stone_pts.append(p_stone)
-        stone_vel.append(
-            pin.getFrameVelocity(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear.copy()
-        )
+        motion = pin.getFrameVelocity(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        stone_vel.append(motion.linear.copy())
+        stone_spin.append(float(motion.angular[2]))
         if part.held:
             f = np.r_[-stone.friction_force_n * e, stone.mass_kg * GRAVITY]
+            speed = float(np.hypot(*motion.linear[:2]))
+            torque = np.array([0.0, 0.0, float(band_torque_n_m(speed, stone_spin[-1], stone))])
             joint = model.frames[frame].parentJoint
             fext = pin.StdVec_Force()
             for _ in range(model.njoints):
                 fext.append(pin.Force.Zero())
-            fext[joint] = data.oMi[joint].actInv(pin.Force(f, np.cross(p_stone, f)))
+            wrench = pin.Force(f, np.cross(p_stone, f) + torque)
+            fext[joint] = data.oMi[joint].actInv(wrench)
             taus.append(pin.rnea(model, data, qi, vi, ai, fext))
         else:
             taus.append(pin.rnea(model, data, qi, vi, ai))
@@ -278,6 +288,7 @@ def sample_part(robot, part: Segment, throw: Throw, ts) -> PartSamples:
         tau[:, 3:],
         np.array(stone_pts),
         np.array(stone_vel),
+        np.array(stone_spin),
         np.column_stack(ratios),
         footprint_y(robot, pose),
     )
@@ -371,6 +382,7 @@ def check_segments(
             stone_height = max(stone_height, float(np.max(np.abs(s.stone_xyz_m[:, 2]))))
             release_xy = s.stone_xyz_m[-1, :2]
             v_rel = s.stone_velocity_m_s[-1]
+            spin_rel = float(s.stone_spin_rad_s[-1])
             t_release = part.t1
         else:
             dt = np.clip(ts - t_release, 0.0, throw.speed / stone.deceleration_m_s2)
@@ -393,4 +405,5 @@ def check_segments(
         float(min(gaps)),
         total,
         sheet.half_width_m - footprint,
+        abs(spin_rel - throw.spin),
     )

@@ -5,8 +5,10 @@ state (eq 31) to the throw-line state (eq 30), followed by the straight braking 
 :mod:`planning.plan`. A throw that fails one is rejected at once with
 :class:`~robots.errors.InfeasibleThrow` naming the bound and the numbers:
 
-* ``"spin"``: the arm is held in its grasp configuration during the push, so the stone leaves
-  the hand without rotation: a throw with spin ``omega0 != 0`` needs |omega0| of a limit of 0;
+* ``"spin"``: the wrist (joint 6, whose axis passes vertically through the stone centre in the
+  grasp) gives the stone its spin (:mod:`planning.wrist`), so |omega0| must not exceed the
+  wrist's speed limit ``spin_limit_rad_s`` (less the relative margin); a robot without one
+  (``spin_limit_rad_s = 0``) throws without spin only;
 * ``"throw_point_on_sheet"``: the stone at the release lies wholly on the sheet,
   |y0| <= w/2 - R and x0 <= back line - R;
 * ``"heading"``, ``"release_beyond_start_line"``, ``"start_point_on_sheet"``: the geometry of
@@ -25,7 +27,12 @@ state (eq 31) to the throw-line state (eq 30), followed by the straight braking 
   :mod:`planning.wheels` (static loads from the centre of mass, longitudinal load transfer from
   a, rigid chassis on four equal springs) every wheel's share of (M + m) a + F_s_h must stay
   within the friction its load allows; the ratio grows with a, so the constant acceleration is
-  the least demanding profile. Without a load model (``RobotLimits`` with no centre of mass)
+  the least demanding profile. A throw with spin adds the yaw moment of the wrist turning the
+  stone up to omega0 at a constant rate over the push, I_w |omega0| U0 / (2 d) (I_w the hand's
+  and the stone's inertia about the wrist axis), and the ice's largest torque on a turning
+  stone, F_s_h b (:mod:`planning.wrist`), with whichever sign loads the worst wheel more: the
+  constant-acceleration push with the wrist at a constant acceleration then meets every wheel's
+  limit. Without a load model (``RobotLimits`` with no centre of mass)
   the loads are taken as equal and the condition is the total one,
   (M + m) U0^2 / (2 d) + F_s_h <= F_m_h;
 * ``"stop_point_on_sheet"``: after the release the base brakes straight along phi0 at
@@ -62,6 +69,7 @@ import numpy as np
 from planning._checks import require_throw
 from planning.states import push_length_m, start_line_state, stone_start_xy, throw_line_state
 from planning.wheels import friction_coefficient, translation_wrench, wheel_traction_ratios
+from planning.wrist import RUNNING_BAND_FRACTION, WRIST_JOINT
 from robots._validate import finite, non_negative, positive
 from robots.errors import InfeasibleThrow, InvalidParameter, ModelLoadError
 from robots.params import PAPER_ROBOT, WHEEL_NAMES, RobotSpec
@@ -78,6 +86,7 @@ __all__ = [
     "robot_limits",
     "base_footprint",
     "brake_deceleration",
+    "wrist_speed_limit",
     "BRAKE_TRACTION_FRACTION",
 ]
 
@@ -123,6 +132,11 @@ class RobotLimits:
             the chassis seen from above (:func:`base_footprint`).
         brake_deceleration_m_s2: Deceleration of the braking after the release [m/s^2]
             (:func:`brake_deceleration`).
+        spin_limit_rad_s: The largest |omega0| [rad/s] the robot can give the stone (its
+            wrist's speed limit); 0: it throws without spin.
+        wrist_inertia_kg_m2: I_w, the moment of inertia [kg m^2] of what the wrist turns (the
+            hand and the held stone) about its axis.
+        ice_torque_max_n_m: The ice's largest friction torque [N m] on the turning stone.
     """
 
     mass_kg: float
@@ -134,8 +148,13 @@ class RobotLimits:
     stone_com_height_m: float = 0.0
     footprint_m: tuple[tuple[float, float], ...] | None = None
     brake_deceleration_m_s2: float | None = None
+    spin_limit_rad_s: float = 0.0
+    wrist_inertia_kg_m2: float = 0.0
+    ice_torque_max_n_m: float = 0.0
 
     def __post_init__(self) -> None:
+        for name in ("spin_limit_rad_s", "wrist_inertia_kg_m2", "ice_torque_max_n_m"):
+            object.__setattr__(self, name, non_negative(name, finite(name, getattr(self, name))))
         for name in _SCALARS:
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         if (self.center_of_mass_m is None) != (self.wheel_contacts_m is None):
@@ -173,12 +192,14 @@ class RobotLimits:
         """The wheels' mu = F_m_h / (M g) (:func:`planning.wheels.friction_coefficient`)."""
         return friction_coefficient(self.traction_limit_n, self.mass_kg)
 
-    def wheel_ratios(self, accel, stone: Stone | None) -> np.ndarray:
+    def wheel_ratios(self, accel, stone: Stone | None, yaw_moment=0.0) -> np.ndarray:
         """Each wheel's traction ratio on a straight push (``stone`` held) or braking (None).
 
         Args:
             accel: Base acceleration along its heading [m/s^2] (negative: braking); any shape.
             stone: The held stone (its mass, friction and centre height enter), or None.
+            yaw_moment: A yaw moment [N m] (>= 0, broadcast with ``accel``) the wheels carry
+                besides, with the sign that loads each wheel more (the wrist turning the stone).
 
         Returns:
             Ratios |f_i| / (mu N_i), shape (4, *accel.shape); without a load model (equal
@@ -199,10 +220,22 @@ class RobotLimits:
             stone_com_height_m=self.stone_com_height_m,
             friction_n=fs,
         )
-        ratios = wheel_traction_ratios(
-            np.asarray(self.wheel_contacts_m), wrench, self.friction_coefficient
-        )
-        return np.array(ratios)
+        contacts = np.asarray(self.wheel_contacts_m)
+        ratios = np.array(wheel_traction_ratios(contacts, wrench, self.friction_coefficient))
+        if np.any(np.asarray(yaw_moment) != 0.0):
+            mz = np.asarray(yaw_moment, dtype=float)
+            for sign in (1.0, -1.0):
+                turned = (*wrench[:5], wrench[5] + sign * mz)
+                more = wheel_traction_ratios(contacts, turned, self.friction_coefficient)
+                ratios = np.maximum(ratios, np.array(more))
+        return ratios
+
+    def spin_yaw_moment(self, spin, speed, push_length) -> np.ndarray:
+        """The yaw moment [N m] a throw with spin adds to the constant-acceleration push (module
+        docstring, ``"traction"``): I_w |omega0| U0 / (2 d) + F_s_h b where |omega0| > 0."""
+        spin = np.abs(np.asarray(spin, dtype=float))
+        wrist = self.wrist_inertia_kg_m2 * spin * np.asarray(speed, float) / (2.0 * push_length)
+        return np.where(spin > 0.0, wrist + self.ice_torque_max_n_m, 0.0)
 
     def acceleration_limit(self, stone: Stone | None, ratio: float, sign: float = 1.0) -> float:
         """The largest acceleration [m/s^2] along (``sign`` = 1) or against (-1) the heading,
@@ -295,7 +328,8 @@ def push_requirements(
     d = push_length_m(throw, sheet)
     accel = throw.speed**2 / (2.0 * d)
     force = (robot.mass_kg + stone.mass_kg) * accel + stone.friction_force_n
-    ratios = tuple(float(r) for r in robot.wheel_ratios(accel, stone))
+    yaw = robot.spin_yaw_moment(throw.spin, throw.speed, d)
+    ratios = tuple(float(r) for r in robot.wheel_ratios(accel, stone, yaw))
     return PushRequirements(
         d, accel, force, throw.speed, robot.traction_limit_n, robot.max_wheel_speed_m_s, ratios
     )
@@ -351,11 +385,11 @@ def check_throw(
         InfeasibleThrow: for the first violated bound, in the order of the module docstring.
     """
     throw = require_throw(throw)
-    if throw.spin != 0.0:
-        raise InfeasibleThrow(
-            "spin", abs(throw.spin), 0.0, "the arm is held still during the push: no spin"
-        )
     margin = non_negative("margin", margin)
+    if abs(throw.spin) > (1.0 - margin) * robot.spin_limit_rad_s:
+        why = "against the wrist's speed limit (joint 6 turns the stone)"
+        limit = (1.0 - margin) * robot.spin_limit_rad_s
+        raise InfeasibleThrow("spin", abs(throw.spin), limit, f"|omega0| {why}")
     speed_scale = 1.0 - (
         margin
         if wheel_speed_margin is None
@@ -433,6 +467,7 @@ def feasible_mask(
     margin: float = 0.0,
     side_clearance_m: float = 0.0,
     wheel_speed_margin: float | None = None,
+    spin=0.0,
 ) -> np.ndarray:
     """:func:`check_throw`'s conditions for many throws at once: True where all hold.
 
@@ -447,9 +482,10 @@ def feasible_mask(
         margin: As for :func:`check_throw`.
         side_clearance_m: As for :func:`check_throw`.
         wheel_speed_margin: As for :func:`check_throw`.
+        spin: Release spins omega0 in [rad/s] (broadcast with the rest).
     """
-    x0, y0, speed, heading = np.broadcast_arrays(
-        *(np.asarray(a, dtype=float) for a in (x0, y0, speed, heading))
+    x0, y0, speed, heading, spin = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (x0, y0, speed, heading, spin))
     )
     scale = 1.0 - non_negative("margin", margin)
     speed_scale = 1.0 - (
@@ -476,7 +512,9 @@ def feasible_mask(
             ok &= np.max(np.abs(ys), axis=-1) <= limit_y
     ok &= speed <= speed_scale * robot.max_wheel_speed_m_s
     accel = speed**2 / (2.0 * d)
-    ok &= np.max(robot.wheel_ratios(accel, stone), axis=0) <= scale
+    ok &= np.abs(spin) <= scale * robot.spin_limit_rad_s
+    yaw = robot.spin_yaw_moment(spin, speed, d)
+    ok &= np.max(robot.wheel_ratios(accel, stone, yaw), axis=0) <= scale
     if robot.footprint_m is not None and robot.brake_deceleration_m_s2 is not None:
         run = speed**2 / (2.0 * robot.brake_deceleration_m_s2)
         xs, ys = _footprint_y(footprint, x_end + run * cos_phi, y_end + run * sin_phi, heading)
@@ -646,8 +684,30 @@ def robot_limits(spec: RobotSpec = PAPER_ROBOT, stone: Stone = PAPER_STONE) -> R
         wheel_contacts_m=tuple(map(tuple, spec.wheel_contact_points_in_base[:, :2])),
         stone_com_height_m=0.5 * payload.height_m,
         footprint_m=tuple(map(tuple, base_footprint(spec))),
+        spin_limit_rad_s=wrist_speed_limit(empty.model),
+        wrist_inertia_kg_m2=_wrist_inertia(spec, stone, grasp.arm_angles_rad),
+        ice_torque_max_n_m=stone.friction_force_n * RUNNING_BAND_FRACTION * stone.radius_m,
     )
     return dataclasses.replace(limits, brake_deceleration_m_s2=brake_deceleration(limits))
+
+
+def wrist_speed_limit(model) -> float:
+    """The URDF's speed limit [rad/s] of the wrist joint that turns the stone (joint 6)."""
+    from robots.model import ARM_JOINTS
+
+    joint = model.joints[model.getJointId(ARM_JOINTS[WRIST_JOINT])]
+    return float(model.velocityLimit[joint.idx_v])
+
+
+def _wrist_inertia(spec: RobotSpec, stone: Stone, grasp_angles) -> float:
+    """I_w [kg m^2]: what the wrist turns (hand and stone) about its axis, in the grasp."""
+    from planning.wrist import WristModel
+    from robots.model import build_robot_model
+    from robots.params import StonePayload
+
+    payload = StonePayload(stone.mass_kg, stone.radius_m)
+    held = build_robot_model(spec, payload=payload, geometry=False)
+    return WristModel(held.model, grasp_angles, stone).wrist_inertia_kg_m2()
 
 
 def paper_robot_limits() -> RobotLimits:
@@ -658,10 +718,11 @@ def paper_robot_limits() -> RobotLimits:
     it may refuse a throw these accept, naming the bound."""
     from robots.model import build_robot_model
 
-    mass = build_robot_model(PAPER_ROBOT, geometry=False).total_mass_kg
+    robot = build_robot_model(PAPER_ROBOT, geometry=False)
     return RobotLimits(
-        mass,
+        robot.total_mass_kg,
         PAPER_ROBOT.handle_distance_m,
         PAPER_ROBOT.max_wheel_speed_m_s,
         PAPER_ROBOT.traction_limit_n,
+        spin_limit_rad_s=wrist_speed_limit(robot.model),
     )

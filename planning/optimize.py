@@ -86,6 +86,7 @@ from planning._checks import require_throw
 from planning.feasibility import RobotLimits, robot_limits
 from planning.states import LineState, push_length_m, start_line_state, throw_line_state
 from planning.wheels import wheel_forces, wheel_loads
+from planning.wrist import WRIST_JOINT, WristModel, ice_torque_n_m
 from robots.angles import q_from_angles
 from robots.casadi_twin import CasadiTwin
 from robots.errors import InvalidParameter, PlanningFailed
@@ -106,6 +107,8 @@ __all__ = [
 
 SOLVERS = ("ipopt", "fatrop")
 """Names accepted by ``OptimizerOptions.solver``."""
+ARMS = ("fixed", "wrist", "free")
+"""Names accepted by ``OptimizerOptions.arm``."""
 
 _PLANAR = [0, 1, 5]
 """Rows of the planar joint's generalised force (Fx, Fy, Mz) in the rigid-body outputs."""
@@ -131,7 +134,9 @@ class StateLayout(NamedTuple):
         base: ``pose`` and ``rate``, the six base entries.
         arm_q: The six arm angles [rad] (free arm only).
         arm_dq: The six arm rates times d / U0 (free arm only).
-        arm: ``arm_q`` and ``arm_dq``: twelve entries with the free arm, none with it fixed.
+        wrist_q: The wrist's turn beta from the grasp [rad] (``arm="wrist"`` only).
+        wrist_dq: Its rate beta' times d / U0 (``arm="wrist"`` only).
+        arm: The arm entries: twelve with the free arm, two with the wrist, none fixed.
         duration: The push's duration T U0 / d, the last entry (every knot carries it).
     """
 
@@ -148,12 +153,15 @@ class StateLayout(NamedTuple):
     base: slice = slice(0, 6)
     arm_q: slice = slice(6, 12)
     arm_dq: slice = slice(12, 18)
+    wrist_q: int = 6
+    wrist_dq: int = 7
     arm: slice = slice(6, -1)
     duration: int = -1
 
-    def size(self, free_arm: bool) -> int:
-        """Entries of x: 19 with the free arm, 7 with it fixed (``duration`` last)."""
-        return (self.arm_dq.stop if free_arm else self.arm_q.start) + 1
+    def size(self, arm: str) -> int:
+        """Entries of x: 19 with the free arm, 9 with the wrist turning, 7 with the arm fixed
+        (``duration`` last)."""
+        return {"free": self.arm_dq.stop, "wrist": self.wrist_dq + 1}.get(arm, self.arm_q.start) + 1
 
 
 class ControlLayout(NamedTuple):
@@ -165,6 +173,7 @@ class ControlLayout(NamedTuple):
         acceleration: (s'', l'') d / U0^2.
         base: The three base accelerations (``along``, ``lateral``, ``theta``).
         arm_ddq: The six arm accelerations times (d / U0)^2 (free arm only).
+        wrist_ddq: The wrist's acceleration beta'' times (d / U0)^2 (``arm="wrist"`` only).
     """
 
     along: int = 0
@@ -173,10 +182,11 @@ class ControlLayout(NamedTuple):
     acceleration: slice = slice(0, 2)
     base: slice = slice(0, 3)
     arm_ddq: slice = slice(3, 9)
+    wrist_ddq: int = 3
 
-    def size(self, free_arm: bool) -> int:
-        """Entries of u: 9 with the free arm, 3 with it fixed."""
-        return self.arm_ddq.stop if free_arm else self.base.stop
+    def size(self, arm: str) -> int:
+        """Entries of u: 9 with the free arm, 4 with the wrist turning, 3 with the arm fixed."""
+        return {"free": self.arm_ddq.stop, "wrist": self.wrist_ddq + 1}.get(arm, self.base.stop)
 
 
 STATE = StateLayout()
@@ -192,7 +202,9 @@ class OptimizerOptions:
     Attributes:
         n_knots: Number of intervals N.
         solver: ``"ipopt"`` or ``"fatrop"``.
-        arm: ``"fixed"`` (grasp configuration) or ``"free"`` (six joints optimised).
+        arm: ``"fixed"`` (grasp configuration), ``"wrist"`` (the grasp, joint 6 turning the
+            stone to give it its spin, :mod:`planning.wrist`) or ``"free"`` (six joints
+            optimised). A planner with ``"fixed"`` plans throws with spin with ``"wrist"``.
         time_weight: w_T in [1/s] of the objective (effort in [m^2/s^3]).
         yaw_weight: w_psi, weight of the yaw acceleration in [m^2/rad^2].
         arm_weight: w_q, weight of arm joint accelerations (free arm).
@@ -206,6 +218,9 @@ class OptimizerOptions:
             knots (the feasibility check keeps the same at the ends of the push and braking).
         yaw_rate_max_rad_s: Bound on the base yaw rate in [rad/s] (a box bound; the push runs
             straight along phi0, so it is inactive in practice).
+        wrist_acceleration_max_rad_s2: Bound on the wrist's acceleration beta'' in [rad/s^2]
+            (``arm="wrist"``; the URDF gives no acceleration limit: the same assumption as the
+            arm's retimed motions, ``planning.plan.ARM_ACCELERATION_LIMIT_RAD_S2``).
         tol: Solver tolerance.
         max_iter: Iteration limit.
     """
@@ -220,14 +235,20 @@ class OptimizerOptions:
     margin: float = 1e-3
     side_clearance_m: float = 1e-3
     yaw_rate_max_rad_s: float = 1.0
+    wrist_acceleration_max_rad_s2: float = 2.0
     tol: float = 1e-9
     max_iter: int = 200
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
             raise InvalidParameter("solver", self.solver, f"one of {SOLVERS}")
-        if self.arm not in ("fixed", "free"):
-            raise InvalidParameter("arm", self.arm, "'fixed' or 'free'")
+        if self.arm not in ARMS:
+            raise InvalidParameter("arm", self.arm, f"one of {ARMS}")
+        if not 0.0 < self.wrist_acceleration_max_rad_s2 <= 1e3:
+            raise InvalidParameter(
+                "wrist_acceleration_max_rad_s2", self.wrist_acceleration_max_rad_s2,
+                "in (0, 1000] rad/s^2",
+            )  # fmt: skip
         if not 4 <= int(self.n_knots) <= 1000:
             raise InvalidParameter("n_knots", self.n_knots, "in [4, 1000]")
         if not 0.0 <= self.margin <= 1.0 / int(self.n_knots):
@@ -524,6 +545,11 @@ class PushOptimizer:
         t0 = time.perf_counter()
         self.robot, self.sheet, self.options = robot, sheet, options
         self._free = options.arm == "free"
+        self._wrist = (
+            WristModel(robot.held.model, robot.grasp.arm_angles_rad, robot.stone)
+            if options.arm == "wrist"
+            else None
+        )
         self._coefficients()
         self._straight_limits()
         self._build()
@@ -623,7 +649,7 @@ class PushOptimizer:
         """
         o = self.options
         n, free = int(o.n_knots), self._free
-        nx, nu = STATE.size(free), CONTROL.size(free)
+        nx, nu = STATE.size(o.arm), CONTROL.size(o.arm)
         self._nx, self._nu, self._n = nx, nu, n
         nlp = _Transcription(self._dynamics_free() if free else None)
         xs = [ca.SX.sym(f"x{k}", nx) for k in range(n + 1)]
@@ -672,6 +698,9 @@ class PushOptimizer:
         if self._free:
             q, dq, ddq = xk[STATE.arm_q], xk[STATE.arm_dq], uk[CONTROL.arm_ddq]
             arm = (q, dq / t_unit, ddq / t_unit**2)
+        elif self._wrist is not None:
+            q, dq, ddq = xk[STATE.wrist_q], xk[STATE.wrist_dq], uk[CONTROL.wrist_ddq]
+            arm = (q, dq / t_unit, ddq / t_unit**2)
         return pose, rate, acc, arm
 
     def _add_gap(self, nlp: _Transcription, xk, uk, h, x_next):
@@ -683,6 +712,9 @@ class PushOptimizer:
         arm1 = xk[STATE.arm]
         if self._free:
             q, dq, ddq = xk[STATE.arm_q], xk[STATE.arm_dq], uk[CONTROL.arm_ddq]
+            arm1 = ca.vertcat(q + h * dq + 0.5 * h * h * ddq, dq + h * ddq)
+        elif self._wrist is not None:
+            q, dq, ddq = xk[STATE.wrist_q], xk[STATE.wrist_dq], uk[CONTROL.wrist_ddq]
             arm1 = ca.vertcat(q + h * dq + 0.5 * h * h * ddq, dq + h * ddq)
         x1 = ca.vertcat(pose1, rate1, arm1, xk[STATE.duration])
         nlp.add(x_next - x1, 0.0, 0.0)
@@ -752,7 +784,22 @@ class PushOptimizer:
         fdir = ca.vertcat(ca.cos(pose[2]), -ca.sin(pose[2]))
         v3, a3 = ca.vertcat(*v_loc), ca.vertcat(*a_loc)
         rows = self._torque_rows
-        if self._free:
+        if self._wrist is not None:
+            assert arm is not None
+            rows = np.union1d(rows, [WRIST_JOINT])
+            forward = ca.cos(pose[2]) * rate[0] + ca.sin(pose[2]) * rate[1]
+            torque = ice_torque_n_m(forward, rate[2] + arm[1], r.stone, lib=ca)
+            out = self._wrist.outputs(
+                arm[0],
+                ca.vertcat(v3, arm[1]),
+                ca.vertcat(a3, arm[2]),
+                ca.vertcat(fdir, torque),
+                rows=list(range(6)) + list(6 + rows),
+                lib=ca,
+            )
+            fx, fy, fz, mx, my, mz = ca.vertsplit(out[:6])
+            arm_tau = out[6:]
+        elif self._free:
             assert nlp.dyn_free is not None and arm is not None
             fz, mx, my = ca.vertsplit(self._rigid(v3, a3, fdir, [2, 3, 4]))
             tau = nlp.dyn_free(v3, a3, *arm, fdir)
@@ -782,6 +829,9 @@ class PushOptimizer:
             effort += o.arm_weight * ca.sumsqr(arm[2]) + o.grasp_weight * ca.sumsqr(
                 xk[STATE.arm_q] - self.robot.grasp.arm_angles_rad
             )
+        elif self._wrist is not None:
+            assert arm is not None
+            effort += o.arm_weight * arm[2] ** 2
         return effort
 
     def _nlpsol(self, nlp: dict, warm: bool) -> ca.Function:
@@ -831,14 +881,22 @@ class PushOptimizer:
     def _pack(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return np.concatenate([np.hstack([x[:-1], u]).ravel(), x[-1]])
 
-    def _bounds(self, t_unit: float):
-        r, n, nx = self.robot, self._n, self._nx
+    def _bounds(self, t_unit: float, spin: float = 0.0):
+        r, n, nx, o = self.robot, self._n, self._nx, self.options
         lo = np.full((n + 1, nx), -np.inf)
         hi = np.full((n + 1, nx), np.inf)
+        ulo = np.full((n, self._nu), -np.inf)
         if self._free:
             lo[:, STATE.arm_q], hi[:, STATE.arm_q] = r.arm_lower, r.arm_upper
             dq = r.arm_velocity_limit * t_unit
             lo[:, STATE.arm_dq], hi[:, STATE.arm_dq] = -dq, dq
+        if self._wrist is not None:
+            dq = (1.0 - o.margin) * r.arm_velocity_limit[WRIST_JOINT] * t_unit
+            lo[:, STATE.wrist_dq], hi[:, STATE.wrist_dq] = -dq, dq
+            lo[0, STATE.wrist_q] = hi[0, STATE.wrist_q] = 0.0
+            lo[0, STATE.wrist_dq] = hi[0, STATE.wrist_dq] = 0.0
+            lo[-1, STATE.wrist_dq] = hi[-1, STATE.wrist_dq] = spin * t_unit
+            ulo[:, CONTROL.wrist_ddq] = -o.wrist_acceleration_max_rad_s2 * t_unit**2
         yaw = self.options.yaw_rate_max_rad_s * t_unit
         lo[:, STATE.theta_rate], hi[:, STATE.theta_rate] = -yaw, yaw
         lo[:, STATE.along_rate] = 0.0  # never backing up along the push line
@@ -849,10 +907,9 @@ class PushOptimizer:
             lo[0, STATE.arm_q] = hi[0, STATE.arm_q] = r.grasp.arm_angles_rad
             lo[0, STATE.arm_dq] = hi[0, STATE.arm_dq] = 0.0
         lo[-1, STATE.base] = hi[-1, STATE.base] = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
-        ulo = np.full((n, self._nu), -np.inf)
         return self._pack(lo, ulo), self._pack(hi, -ulo)
 
-    def _initial_guess(self, d: float, u0: float) -> np.ndarray:
+    def _initial_guess(self, d: float, u0: float, spin: float = 0.0) -> np.ndarray:
         """The straight push of least cost (see the module docstring), in the scaled variables."""
         n, nx = self._n, self._nx
         a_unit = u0 * u0 / d
@@ -872,6 +929,11 @@ class PushOptimizer:
             x[:, STATE.arm_q] = self.robot.grasp.arm_angles_rad
         u = np.zeros((n, self._nu))
         u[:, CONTROL.along] = acc
+        if self._wrist is not None:  # the wrist at a constant acceleration to the spin
+            wrist_acc = spin * (d / u0) / tau
+            t = np.linspace(0.0, tau, n + 1)
+            x[:, STATE.wrist_q], x[:, STATE.wrist_dq] = 0.5 * wrist_acc * t * t, wrist_acc * t
+            u[:, CONTROL.wrist_ddq] = wrist_acc
         return self._pack(x, u)
 
     def solve(self, throw: Throw, warm_start: PushSolution | None = None) -> PushSolution:
@@ -894,7 +956,8 @@ class PushOptimizer:
         end = throw_line_state(throw, l_bh)
         d, u0 = push_length_m(throw, self.sheet), throw.speed
         t_unit = d / u0
-        lbx, ubx = self._bounds(t_unit)
+        spin = throw.spin if self._wrist is not None else 0.0
+        lbx, ubx = self._bounds(t_unit, spin)
         p = np.array([d, u0, throw.heading, start.y])
         args = dict(p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
         # fatrop's interior point has no warm-start option here: it always starts from the
@@ -914,7 +977,7 @@ class PushOptimizer:
             )
         else:
             solver = self._solver_cold
-            args.update(x0=self._initial_guess(d, u0))
+            args.update(x0=self._initial_guess(d, u0, spin))
         t0 = time.perf_counter()
         result = solver(**args)
         elapsed = time.perf_counter() - t0
@@ -962,6 +1025,11 @@ class PushOptimizer:
         else:
             arm_q = np.tile(grasp, (self._n + 1, 1))
             arm_dq, arm_ddq = np.zeros_like(arm_q), np.zeros((self._n, 6))
+            if self._wrist is not None:
+                arm_q[:, WRIST_JOINT] += x[:, STATE.wrist_q]
+                arm_dq[:, WRIST_JOINT] = x[:, STATE.wrist_dq] / t_unit
+                arm_dq[-1, WRIST_JOINT] = throw.spin  # the fixed end, without rounding
+                arm_ddq[:, WRIST_JOINT] = u[:, CONTROL.wrist_ddq] / t_unit**2
         big_t = float(x[0, STATE.duration]) * t_unit
         return PushSolution(
             t=np.linspace(0.0, big_t, self._n + 1),

@@ -47,6 +47,7 @@ from planning._segments import (
     PlanCheck,
     RetractSegment,
     Segment,
+    SegmentSample,
     check_segments,
     sample_series,
 )
@@ -55,6 +56,7 @@ from planning.optimize import OptimizerOptions, PlanningRobot, PushOptimizer, Pu
 from planning.plan_file import save_plan_file
 from planning.retime import JointLimits, RetimedSegment, retime_path
 from planning.states import LineState, push_length_m
+from planning.wrist import WRIST_JOINT
 from robots.angles import q_from_angles, v_from_angle_rates
 from robots.errors import InvalidParameter, PlanningFailed
 from robots.ik import solve_handle_ik
@@ -246,6 +248,9 @@ class ThrowPlanner:
         self.robot = PlanningRobot(spec, stone)
         self.sheet, self.options = sheet, options
         self.optimizer = PushOptimizer(self.robot, sheet, options)
+        self._spin_optimizer: PushOptimizer | None = (
+            self.optimizer if options.arm == "wrist" else None
+        )
         self.limits = self.robot.limits
         self.arm = build_arm_model(spec, payload=None, geometry=False)
         self.arm_data = self.arm.model.createData()
@@ -278,19 +283,44 @@ class ThrowPlanner:
             wheel_speed_margin=0.0,
         )
 
+    def optimizer_for(self, throw: Throw) -> PushOptimizer:
+        """The push optimiser for ``throw``: the planner's own, or for a throw with spin on a
+        planner with the arm fixed, the same NLP with the wrist turning (``arm="wrist"``, built
+        on first use, about two seconds).
+
+        Raises:
+            InvalidParameter: for a throw with spin and ``options.arm == "free"`` (the free
+                arm's NLP does not fix the hand's yaw rate at the release).
+        """
+        if throw.spin == 0.0 and self.options.arm != "wrist":
+            return self.optimizer
+        if self.options.arm == "free":
+            raise InvalidParameter(
+                "options.arm", "free", "'fixed' or 'wrist' to plan a throw with spin"
+            )
+        if self._spin_optimizer is None:
+            wrist = dataclasses.replace(self.options, arm="wrist")
+            self._spin_optimizer = PushOptimizer(self.robot, self.sheet, wrist)
+        return self._spin_optimizer
+
     def _features(self, throw: Throw) -> np.ndarray:
         d, u0 = push_length_m(throw, self.sheet), throw.speed
         weight = np.log(self.options.time_weight * d * d / u0**4)
         share = u0 * u0 / (2.0 * d * self.optimizer.straight_accel_max_m_s2)
-        return np.array([weight, share]) / _NEIGHBOUR_SCALES
+        if self.optimizer_for(throw) is self.optimizer and self.options.arm != "wrist":
+            return np.array([weight, share]) / _NEIGHBOUR_SCALES
+        # the wrist's scaled end rate omega0 d / U0 is the third number of its NLP
+        return np.array([weight, share, throw.spin * d / u0]) / np.r_[_NEIGHBOUR_SCALES, 0.1]
 
     def nearest_solved(self, throw: Throw) -> PushSolution | None:
-        """The remembered push whose throw is nearest to ``throw`` (None if none is)."""
-        if not self._solved:
-            return None
+        """The remembered push of the same NLP whose throw is nearest to ``throw`` (None if
+        none is)."""
         z = self._features(throw)
-        distances = [float(np.sum((f - z) ** 2)) for f, _ in self._solved]
-        return self._solved[int(np.argmin(distances))][1]
+        same = [(f, push) for f, push in self._solved if f.shape == z.shape]
+        if not same:
+            return None
+        distances = [float(np.sum((f - z) ** 2)) for f, _ in same]
+        return same[int(np.argmin(distances))][1]
 
     def _remember(self, throw: Throw, push: PushSolution) -> None:
         if self.memory == 0:
@@ -318,9 +348,10 @@ class ThrowPlanner:
         if nearest is not None and nearest is not first:
             starts.append(nearest)
         failures: list[PlanningFailed] = []
+        optimizer = self.optimizer_for(throw)
         for start in starts:
             try:
-                push = self.optimizer.solve(throw, warm_start=start)
+                push = optimizer.solve(throw, warm_start=start)
             except PlanningFailed as e:
                 failures.append(e)
                 continue
@@ -345,7 +376,6 @@ class ThrowPlanner:
         self.check(throw)
         push = self.solve_push(throw, warm_start)
         grasp = self.robot.grasp.arm_angles_rad
-        t_rel = float(push.t[-1])
         push_seg = KnotSegment(
             "push",
             push.t,
@@ -354,27 +384,10 @@ class ThrowPlanner:
             np.hstack([push.base_acc, push.arm_ddq]),
             held=True,
         )
-        # braking: straight along phi0 at constant deceleration, arm fixed
-        u0, phi = throw.speed, throw.heading
-        e = np.array([np.cos(phi), np.sin(phi)])
-        t_stop = u0 / self._brake_rate
-        tb = np.linspace(0.0, t_stop, _BRAKE_KNOTS + 1)
-        s = u0 * tb - 0.5 * self._brake_rate * tb**2
-        end_pose = push.base_pose[-1]
-        pose = np.column_stack([end_pose[:2] + np.outer(s, e), np.full(tb.size, end_pose[2])])
-        rate = np.column_stack([np.outer(u0 - self._brake_rate * tb, e), np.zeros(tb.size)])
-        acc = np.tile(np.r_[-self._brake_rate * e, 0.0], (_BRAKE_KNOTS, 1))
-        arm = np.tile(grasp, (tb.size, 1))
-        brake_seg = KnotSegment(
-            "brake",
-            t_rel + tb,
-            np.hstack([pose, arm]),
-            np.hstack([rate, np.zeros_like(arm)]),
-            np.hstack([acc, np.zeros((_BRAKE_KNOTS, 6))]),
-            held=False,
-        )
-        t_ret = t_rel + t_stop
-        retract_seg = RetractSegment("retract", t_ret, pose[-1], self._retract)
+        brake_seg = self._brake_segment(push, throw)
+        turned = float(brake_seg.pos[-1, 3 + WRIST_JOINT] - grasp[WRIST_JOINT])
+        retract = RetractSegment("retract", brake_seg.t1, brake_seg.pos[-1, :3], self._retract)
+        retract_seg: Segment = TurnedRetract(retract, turned) if turned != 0.0 else retract
         parts: tuple[Segment, ...] = (push_seg, brake_seg, retract_seg)
         trajectory = self._trajectory(parts, push, throw)
         segments = tuple((p.name, p.t0, p.t1) for p in parts)
@@ -388,6 +401,45 @@ class ThrowPlanner:
             segments,
             parts,
             self,
+        )
+
+    def _brake_segment(self, push: PushSolution, throw: Throw) -> KnotSegment:
+        """The braking after the release (module docstring): the base straight along phi0 at a
+        constant deceleration until it stops; the arm in the grasp, the wrist (turning at the
+        release spin) slowing at a constant rate to rest, within the braking if
+        ``ARM_ACCELERATION_LIMIT_RAD_S2`` allows, else at that limit with the base at rest
+        for the rest (one more knot)."""
+        u0, phi = throw.speed, throw.heading
+        e = np.array([np.cos(phi), np.sin(phi)])
+        t_stop = u0 / self._brake_rate
+        tb = np.linspace(0.0, t_stop, _BRAKE_KNOTS + 1)
+        spin = float(push.arm_dq[-1, WRIST_JOINT])
+        t_wrist = abs(spin) / ARM_ACCELERATION_LIMIT_RAD_S2
+        if t_wrist > t_stop:
+            tb = np.r_[tb, t_wrist]
+        moving = tb <= t_stop
+        run = np.minimum(tb, t_stop)
+        s = u0 * run - 0.5 * self._brake_rate * run**2
+        end_pose = push.base_pose[-1]
+        pose = np.column_stack([end_pose[:2] + np.outer(s, e), np.full(tb.size, end_pose[2])])
+        speed = np.where(moving, u0 - self._brake_rate * run, 0.0)
+        rate = np.column_stack([np.outer(speed, e), np.zeros(tb.size)])
+        acc = np.zeros((tb.size - 1, 3))
+        acc[:_BRAKE_KNOTS, :2] = -self._brake_rate * e
+        arm = np.tile(push.arm_q[-1], (tb.size, 1))
+        arm_rate, arm_acc = np.zeros_like(arm), np.zeros((tb.size - 1, 6))
+        if spin != 0.0:
+            slow = -spin / tb[-1]
+            arm[:, WRIST_JOINT] += spin * tb + 0.5 * slow * tb**2
+            arm_rate[:, WRIST_JOINT] = spin + slow * tb
+            arm_acc[:, WRIST_JOINT] = slow
+        return KnotSegment(
+            "brake",
+            float(push.t[-1]) + tb,
+            np.hstack([pose, arm]),
+            np.hstack([rate, arm_rate]),
+            np.hstack([acc, arm_acc]),
+            held=False,
         )
 
     def _trajectory(self, parts: Sequence[Segment], push: PushSolution, throw: Throw) -> Trajectory:
@@ -428,6 +480,34 @@ class ThrowPlanner:
             base_velocity=np.vstack(rates),
             arm_dq=np.vstack(dqs),
         )
+
+
+class TurnedRetract:
+    """A retraction with the wrist turned by ``turn`` [rad] from the grasp all along (a throw
+    with spin leaves the wrist turned: joint 6's axis passes through the handle and is vertical
+    there, so the same lift with the hand turned about it is the same motion of the arm).
+
+    Args:
+        retract: The retraction from the grasp (:class:`~planning._segments.RetractSegment`).
+        turn: The wrist's turn [rad].
+    """
+
+    def __init__(self, retract: RetractSegment, turn: float) -> None:
+        self.inner, self.turn = retract, float(turn)
+        self.name, self.held = retract.name, retract.held
+        self.t0, self.t1 = retract.t0, retract.t1
+        self.retimed, self.base_pose = retract.retimed, retract.base_pose
+
+    def sample_times(self) -> np.ndarray:
+        """The retraction's output times [s]."""
+        return self.inner.sample_times()
+
+    def evaluate(self, ts) -> SegmentSample:
+        """The whole body at times ``ts`` [s], the wrist turned by ``turn``."""
+        sample = self.inner.evaluate(ts)
+        q = sample.arm_q.copy()
+        q[:, WRIST_JOINT] += self.turn
+        return sample._replace(arm_q=q)
 
 
 def retract_path(

@@ -152,5 +152,5 @@ def test_options_are_validated():
     """Unknown solver names and arm modes are refused with the accepted values."""
     with pytest.raises(InvalidParameter, match="one of"):
         OptimizerOptions(solver="snopt")
-    with pytest.raises(InvalidParameter, match="'fixed' or 'free'"):
+    with pytest.raises(InvalidParameter, match=r"one of \('fixed', 'wrist', 'free'\)"):
         OptimizerOptions(arm="floppy")
