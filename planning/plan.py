@@ -102,6 +102,8 @@ class ThrowPlan:
         push: The optimised push (knots and solver statistics).
         retract: The TOPPRA-retimed arm retraction.
         segments: (name, start [s], end [s]) of ``"push"``, ``"brake"``, ``"retract"``.
+        ice: The name of the ice the released stone glides on (:func:`sim.ice.get_ice`); the
+            push does not depend on it, the stone's path after the release does.
     """
 
     throw: Throw
@@ -113,11 +115,18 @@ class ThrowPlan:
     segments: tuple[tuple[str, float, float], ...]
     _parts: tuple[Segment, ...] = dataclasses.field(repr=False, default=())
     _planner: Any = dataclasses.field(repr=False, default=None)
+    ice: str = "paper"
 
     @property
     def release_time_s(self) -> float:
         """Release time in [s] from the start of the push."""
         return self.trajectory.release_time_s
+
+    @property
+    def release_spin_rad_s(self) -> float:
+        """The stone's planned spin at the release [rad/s]: the base's yaw rate plus the
+        wrist's rate (:mod:`planning.wrist`)."""
+        return float(self.push.base_rate[-1, 2] + self.push.arm_dq[-1, WRIST_JOINT])
 
     @property
     def release(self) -> ReleaseState:
@@ -168,11 +177,25 @@ class ThrowPlan:
             "robot": dataclasses.asdict(p.robot.spec),
             "sheet": dataclasses.asdict(p.sheet),
             "stone": dataclasses.asdict(p.robot.stone),
+            "ice": self.ice,
         }
 
-    def save(self, path: str | os.PathLike) -> str:
-        """Write the plan file (docs/design.md, section 8) and return its path."""
-        return save_plan_file(path, self.trajectory, self.meta())
+    def save(self, path: str | os.PathLike, approach: RetimedSegment | None = None) -> str:
+        """Write the plan file (docs/design.md, section 8) and return its path.
+
+        Args:
+            path: Destination file name (``.npz`` appended if missing).
+            approach: The arm's approach before the push (:mod:`planning.approach`), stored to
+                end where the push starts; None for none.
+        """
+        return save_plan_file(
+            path,
+            self.trajectory,
+            self.meta(),
+            spin=self.throw.spin,
+            ice=self.ice,
+            approach=approach,
+        )
 
     @property
     def sheet(self) -> Sheet:
@@ -199,6 +222,24 @@ class ThrowPlan:
 
         return plot_plan(self, path, approach=approach, series=series, stones=stones, title=title)
 
+    def glide_track(self, samples: int = 600):
+        """The released stone's glide on the plan's ice with its spin (a
+        :class:`~sim.view_plan.GlideTrack`, the turn integrated from the spin); None for the
+        paper's ice without spin (the straight glide, no turning)."""
+        if self.ice == "paper" and self.throw.spin == 0.0:
+            return None
+        from sim.ice import get_ice
+        from sim.multistone import simulate_throw
+        from sim.view_plan import GlideTrack
+
+        rel = self.release
+        released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, self.release_spin_rad_s)
+        result = simulate_throw(released, (), self.sheet, self.stone, ice=get_ice(self.ice))
+        t = np.linspace(0.0, float(result.rest_time_s), int(samples))
+        spin = result.sample_spin(t)[:, 0]
+        turn = np.concatenate([[0.0], np.cumsum(0.5 * (spin[1:] + spin[:-1]) * np.diff(t))])
+        return GlideTrack(t, result.sample(t)[:, 0], turn)
+
     def to_html(
         self,
         path: str | os.PathLike,
@@ -207,8 +248,8 @@ class ThrowPlan:
         stones_xy: Sequence[Sequence[float]] = (),
     ):
         """Write the plan's meshcat animation as a standalone HTML file (the robot from the
-        trajectory, the stone held until the release then gliding to rest); return its
-        :class:`~sim.view_plan.PlanAnimation`."""
+        trajectory, the stone held until the release then gliding to rest on the plan's ice,
+        turning with its spin); return its :class:`~sim.view_plan.PlanAnimation`."""
         from sim.view_plan import export_plan_html
 
         return export_plan_html(
@@ -219,6 +260,7 @@ class ThrowPlan:
             stones_xy=stones_xy,
             sheet=self.sheet,
             stone=self.stone,
+            glide=self.glide_track(),
         )
 
 
@@ -369,10 +411,17 @@ class ThrowPlanner:
     def _retract_path(self) -> RetimedSegment:
         return retract_path(self.robot, self.arm.model, self.arm_data, self.arm_limits)
 
-    def plan(self, throw: Throw, warm_start: ThrowPlan | PushSolution | None = None) -> ThrowPlan:
+    def plan(
+        self,
+        throw: Throw,
+        warm_start: ThrowPlan | PushSolution | None = None,
+        ice: str = "paper",
+    ) -> ThrowPlan:
         """Plan ``throw`` (see :func:`plan_throw`); without ``warm_start`` the push starts from
-        the nearest remembered solution, if any (see the class docstring)."""
+        the nearest remembered solution, if any (see the class docstring). ``ice`` names the
+        ice the released stone glides on (kept with the plan and in its file)."""
         throw = require_throw(throw)
+        ice = _ice_name(ice)
         self.check(throw)
         push = self.solve_push(throw, warm_start)
         grasp = self.robot.grasp.arm_angles_rad
@@ -401,6 +450,7 @@ class ThrowPlanner:
             segments,
             parts,
             self,
+            ice,
         )
 
     def _brake_segment(self, push: PushSolution, throw: Throw) -> KnotSegment:
@@ -548,8 +598,10 @@ def plan_throw(
     stone: Stone = PAPER_STONE,
     options: OptimizerOptions = DEFAULT_OPTIONS,
     warm_start: ThrowPlan | None = None,
+    ice: str = "paper",
 ) -> ThrowPlan:
-    """Plan the whole-body throw that releases the stone in the state ``throw``.
+    """Plan the whole-body throw that releases the stone in the state ``throw`` (its spin
+    given by the wrist, :mod:`planning.wrist`), to glide on the ice named ``ice``.
 
     The planner for (spec, sheet, stone, options) is built on first use (about two seconds) and
     reused; it starts each push from the nearest throw it solved before (or cold), unless a
@@ -563,4 +615,12 @@ def plan_throw(
     """
     throw = require_throw(throw)
     planner = _default_planner(spec, sheet, stone, options)
-    return planner.plan(throw, warm_start)
+    return planner.plan(throw, warm_start, ice)
+
+
+def _ice_name(ice: str) -> str:
+    """``ice`` if it names a registered ice model (:data:`sim.ice.ICE_MODELS`)."""
+    from sim.ice import get_ice
+
+    get_ice(ice)  # InvalidParameter naming the choices otherwise
+    return str(ice)

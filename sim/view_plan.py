@@ -9,8 +9,10 @@ geometry is part of the robot model, so its placement is set per phase:
 * before the push (an optional arm-only approach at negative times): at rest where the push
   picks it up, the placement it has at t = 0;
 * during the push: where the hand holds it (the model's own placement);
-* after the release: translated along the glide of the analytic model (straight line from the
-  release state, constant deceleration F_s_h / m, until rest), keeping its release orientation.
+* after the release: moved along the glide of the analytic model (straight line from the
+  release state, constant deceleration F_s_h / m, until rest), keeping its release orientation;
+  or, given a :class:`GlideTrack` (a curled glide, a turning stone), along that track, turned
+  about its vertical axis by the track's angle.
 
 Coordinates are in the sheet frame S [m]. The whole content (meshcat's ``/meshcat`` node) is
 shifted by ``-focus_x_m`` along x because meshcat's camera orbits the world origin: the camera
@@ -30,7 +32,7 @@ from robots.errors import InvalidParameter
 from robots.trajectory import Trajectory
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
-__all__ = ["PlanAnimation", "export_plan_html", "stone_glide_xy"]
+__all__ = ["PlanAnimation", "GlideTrack", "export_plan_html", "stone_glide_xy"]
 
 DEFAULT_CAMERA_M = (-1.3, -2.0, 1.25)
 """Camera position relative to the focus point [m]: behind the start line, to the right."""
@@ -50,6 +52,40 @@ class PlanAnimation(NamedTuple):
     frames: int
     duration_s: float
     fps: float
+
+
+class GlideTrack(NamedTuple):
+    """The released stone's glide, sampled: where it is and how far it has turned.
+
+    Attributes:
+        t_s: Times [s] after the release, (K,), increasing from 0; the last is its rest.
+        xy: Its centre (x, y) [m] at those times, (K, 2).
+        turn_rad: The angle [rad] it has turned since the release (counter-clockwise), (K,).
+    """
+
+    t_s: np.ndarray
+    xy: np.ndarray
+    turn_rad: np.ndarray
+
+    def at(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (K, 2) and turns (K,) at ``times`` [s] after the release (linear
+        interpolation; before 0 the release, after the end the rest)."""
+        t = np.asarray(times, dtype=float)
+        xy = np.column_stack([np.interp(t, self.t_s, self.xy[:, j]) for j in range(2)])
+        return xy, np.interp(t, self.t_s, self.turn_rad)
+
+
+def _check_track(track: GlideTrack | None) -> GlideTrack | None:
+    if track is None:
+        return None
+    t, xy, turn = (np.asarray(a, dtype=float) for a in track)
+    if t.ndim != 1 or t.size < 2 or xy.shape != (t.size, 2) or turn.shape != t.shape:
+        raise InvalidParameter("glide", "a GlideTrack", "t_s (K,), xy (K, 2), turn_rad (K,)")
+    if not (np.all(np.isfinite(xy)) and np.all(np.isfinite(turn)) and t[0] == 0.0):
+        raise InvalidParameter("glide.t_s", t[0], "0 first, with finite positions and turns")
+    if np.any(np.diff(t) <= 0.0):
+        raise InvalidParameter("glide.t_s", "not increasing", "strictly increasing times")
+    return GlideTrack(t, xy, turn)
 
 
 def stone_glide_xy(trajectory: Trajectory, times, stone: Stone = PAPER_STONE) -> np.ndarray:
@@ -120,6 +156,7 @@ def export_plan_html(
     camera_position_m: Sequence[float] = DEFAULT_CAMERA_M,
     sheet: Sheet = PAPER_SHEET,
     stone: Stone = PAPER_STONE,
+    glide: GlideTrack | None = None,
 ) -> PlanAnimation:
     """Write the animation of a planned throw as a standalone HTML file.
 
@@ -137,6 +174,8 @@ def export_plan_html(
         camera_position_m: Camera position relative to the focus point, in S axes [m].
         sheet: Sheet geometry.
         stone: Stone size and deceleration.
+        glide: The released stone's track (a curled glide, a turning stone); None for the
+            paper's straight glide without turning.
 
     Returns:
         The file written and the number of frames.
@@ -149,7 +188,8 @@ def export_plan_html(
     if not (np.isfinite(fps) and 1.0 <= fps <= 120.0):
         raise InvalidParameter("fps", fps, "in [1, 120] frames per second")
     approach_t, approach_q = _check_approach(approach_t_s, approach_arm_q, trajectory)
-    times = _frame_times(trajectory, approach_t, fps, stone if glide_to_rest else None)
+    glide = _check_track(glide)
+    times = _frame_times(trajectory, approach_t, fps, stone if glide_to_rest else None, glide)
     if focus_x_m is None:
         focus_x_m = 0.5 * (trajectory.stone_xy[0, 0] + trajectory.release.x_m)
     with open_robot_scene(
@@ -161,7 +201,7 @@ def export_plan_html(
         stone=stone,
         camera_position_m=camera_position_m,
     ) as scene:
-        anim = _animate(scene, trajectory, times, approach_t, approach_q, stone, fps)
+        anim = _animate(scene, trajectory, times, approach_t, approach_q, stone, fps, glide)
         scene.viewer.set_transform(_shift(-float(focus_x_m)))
         scene.viewer.set_animation(anim, play=True, repetitions=1)
         out.write_text(scene.static_html(), encoding="utf-8")
@@ -169,22 +209,34 @@ def export_plan_html(
 
 
 def _frame_times(
-    trajectory: Trajectory, approach_t, fps: float, glide_stone: Stone | None
+    trajectory: Trajectory,
+    approach_t,
+    fps: float,
+    glide_stone: Stone | None,
+    glide: GlideTrack | None = None,
 ) -> np.ndarray:
     """Plan times of the frames: frame k at t_start + k / fps, the last clamped to the end
-    (the released stone's rest when ``glide_stone`` is given)."""
+    (the released stone's rest when ``glide_stone`` is given: the track's end, if any)."""
     t_start = trajectory.t[0] if approach_t is None else approach_t[0]
     t_end = trajectory.t[-1]
     if glide_stone is not None:
         rel = trajectory.release
-        t_end = max(
-            t_end, trajectory.release_time_s + rel.speed_m_s / glide_stone.deceleration_m_s2
-        )
+        rest = rel.speed_m_s / glide_stone.deceleration_m_s2 if glide is None else glide.t_s[-1]
+        t_end = max(t_end, trajectory.release_time_s + float(rest))
     n_frames = int(np.ceil((t_end - t_start) * fps - 1e-9)) + 1
     return t_start + np.minimum(np.arange(n_frames) / fps, t_end - t_start)
 
 
-def _animate(scene, trajectory: Trajectory, times, approach_t, approach_q, stone: Stone, fps):
+def _animate(
+    scene,
+    trajectory: Trajectory,
+    times,
+    approach_t,
+    approach_q,
+    stone: Stone,
+    fps,
+    glide: GlideTrack | None = None,
+):
     """The meshcat animation of every visual geometry at ``times``: the robot from the
     trajectory, the stone at its start before the push, held until the release, then gliding."""
     import meshcat.animation as ma
@@ -214,7 +266,10 @@ def _animate(scene, trajectory: Trajectory, times, approach_t, approach_q, stone
     m = trajectory.release_index
     release_centre, release_geoms = place(trajectory.base_pose[m], trajectory.arm_q[m])
     in_centre = {i: release_centre.actInv(release_geoms[i]) for i in stone_geoms}
-    glide = stone_glide_xy(trajectory, times, stone)
+    if glide is None:
+        track, turn = stone_glide_xy(trajectory, times, stone), np.zeros(len(times))
+    else:
+        track, turn = glide.at(np.asarray(times) - trajectory.release_time_s)
     poses, arms = _arm_and_base(trajectory, times, approach_t, approach_q)
     anim = ma.Animation(default_framerate=fps)
     for k, (t, pose, arm) in enumerate(zip(times, poses, arms, strict=True)):
@@ -223,8 +278,10 @@ def _animate(scene, trajectory: Trajectory, times, approach_t, approach_q, stone
             for i in stone_geoms:
                 geoms[i] = start_geoms[i]
         elif t > trajectory.release_time_s:
+            c, s = np.cos(turn[k]), np.sin(turn[k])
+            yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             centre = pin.SE3(
-                release_centre.rotation, np.r_[glide[k], release_centre.translation[2]]
+                yaw @ release_centre.rotation, np.r_[track[k], release_centre.translation[2]]
             )
             for i in stone_geoms:
                 geoms[i] = centre * in_centre[i]

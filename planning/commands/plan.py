@@ -36,6 +36,9 @@ if TYPE_CHECKING:
     from planning.plan import PlanCheck, ThrowPlan
     from planning.retime import RetimedSegment
 
+PLAN_ICES = ("paper", "paper_curl")
+"""``--ice`` choices: the ices of the paper's sheet (:mod:`sim.ice.presets`)."""
+
 NAME = "plan"
 HELP = "aim at a target (or take the throw as given) and plan the whole-body throw"
 
@@ -59,6 +62,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--speed", type=real, help="release speed U0 [m/s] (with --y0, --heading)")
     p.add_argument("--heading", type=real, help="release heading phi0 [rad] (with --y0, --speed)")
+    spin = p.add_mutually_exclusive_group()
+    spin.add_argument(
+        "--spin",
+        type=real,
+        default=None,
+        help="release spin omega0 [rad/s], ccw > 0, given by the wrist (|omega0| <= 0.837)",
+    )
+    spin.add_argument(
+        "--rotation",
+        choices=("ccw", "cw"),
+        help="spin of +-pi/2 rad/s (Digital Curling's; beyond this robot's wrist)",
+    )
+    p.add_argument(
+        "--ice",
+        choices=PLAN_ICES,
+        default="paper",
+        help="the ice the released stone glides on (default %(default)s; paper_curl curls)",
+    )
     p.add_argument(
         "--out",
         metavar="DIR",
@@ -86,20 +107,24 @@ def _progress(message: str) -> None:
 
 
 def _throw(args: argparse.Namespace):
+    from planning.commands.shot import spin_of
     from sim.inverse import aim_draw
     from sim.throw import Throw
 
     given = args.speed is not None or args.heading is not None
     if (args.target is None) == (not given):
         raise UsageError("give exactly one of --target X Y or --y0 Y --speed U --heading PHI")
+    spin = spin_of(args)
     if args.target is not None:
-        _progress(f"aiming a draw to ({args.target[0]:g}, {args.target[1]:g}) m (eq 20)")
-        return aim_draw(args.target[0], args.target[1], 0.0 if args.y0 is None else args.y0)
+        how = "eq 20" if args.ice == "paper" else f"Newton on the curled glide, {args.ice} ice"
+        _progress(f"aiming a draw to ({args.target[0]:g}, {args.target[1]:g}) m ({how})")
+        y0 = 0.0 if args.y0 is None else args.y0
+        return aim_draw(args.target[0], args.target[1], y0, spin=spin, ice=args.ice)
     if args.y0 is None or args.speed is None or args.heading is None:
         raise UsageError("a given throw needs all of --y0 Y --speed U --heading PHI")
     from sim.params import PAPER_SHEET
 
-    return Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading)
+    return Throw(PAPER_SHEET.throw_line_m, args.y0, args.speed, args.heading, spin)
 
 
 class PlanOutputs(NamedTuple):
@@ -156,7 +181,13 @@ def run(args: argparse.Namespace) -> PlanResult:
     with Outputs(force=args.force) as outputs:
         paths = claim_outputs(outputs, args.out, args.html, args.plot, not args.no_html)
         result = plan_and_write(
-            throw, outputs, paths, solver=args.solver, target=args.target, stones=args.stone
+            throw,
+            outputs,
+            paths,
+            solver=args.solver,
+            target=args.target,
+            stones=args.stone,
+            ice=args.ice,
         )
         outputs.commit()
     return result
@@ -203,7 +234,11 @@ class PlanResult:
             "target": None if self.target is None else list(self.target),
             "start_state": plan.start_state.as_dict(),
             "throw_state": plan.throw_state.as_dict(),
-            "release": _state(rel.x_m, rel.y_m, rel.heading_rad, rel.speed_m_s),
+            "release": {
+                **_state(rel.x_m, rel.y_m, rel.heading_rad, rel.speed_m_s),
+                "spin": plan.release_spin_rad_s,
+            },
+            "ice": plan.ice,
             "stone_rest_xy": list(self.stone_rest_xy),
             "solver": plan.solver.as_dict(),
             "release_time_s": plan.release_time_s,
@@ -236,8 +271,8 @@ class PlanResult:
         v_max = self.wheel_speed_limit_m_s
         lines = [
             f"throw: release at ({t.x0:.3f}, {t.y0:.3f}) m, U0 = {t.speed:.4f} m/s, "
-            f"phi0 = {t.heading:.5f} rad; the stone stops at ({self.stone_rest_xy[0]:.3f}, "
-            f"{self.stone_rest_xy[1]:.3f}) m",
+            f"phi0 = {t.heading:.5f} rad, omega0 = {t.spin:.4f} rad/s; on the {plan.ice} ice the "
+            f"stone stops at ({self.stone_rest_xy[0]:.3f}, {self.stone_rest_xy[1]:.3f}) m",
             f"solver: {s.solver} {'converged' if s.success else 'FAILED'} in {s.iterations} "
             f"iterations, {s.solve_time_s:.3f} s",
             f"release at t = {plan.release_time_s:.3f} s; plan ends at "
@@ -250,7 +285,8 @@ class PlanResult:
             f"{c.joint_position_ratio:.4f}, velocity {c.joint_velocity_ratio:.4f}, torque "
             f"{c.joint_torque_ratio:.4f}",
             f"release errors: position {c.release_position_error_m:.2e} m, speed "
-            f"{c.release_speed_error_m_s:.2e} m/s, heading {c.release_heading_error_rad:.2e} rad",
+            f"{c.release_speed_error_m_s:.2e} m/s, heading {c.release_heading_error_rad:.2e} rad, "
+            f"spin {c.release_spin_error_rad_s:.2e} rad/s",
             f"approach: {a.duration_s:.3f} s before the push; ratios velocity "
             f"{a.ratios.velocity:.4f}, acceleration {a.ratios.acceleration:.4f}, torque "
             f"{a.ratios.torque:.4f}, traction {self.approach_traction_ratio:.4f}",
@@ -276,17 +312,17 @@ def plan_and_write(
     solver: str = "ipopt",
     target: tuple[float, float] | None = None,
     stones: Sequence[CliStone] = (),
+    ice: str = "paper",
 ) -> PlanResult:
     """Plan ``throw``, check it, and stage the claimed files in ``outputs`` (not committed);
-    ``stones`` are drawn in the plot and the animation."""
+    ``stones`` are drawn in the plot and the animation; the released stone glides on ``ice``."""
     wall = time.perf_counter()
     from planning.approach import approach_segment
     from planning.optimize import OptimizerOptions
     from planning.plan import plan_throw
-    from sim.model import glide_end
 
     _progress(f"planning the push with {solver} (the first plan builds the optimiser)")
-    plan = plan_throw(throw, options=OptimizerOptions(solver=solver))
+    plan = plan_throw(throw, options=OptimizerOptions(solver=solver), ice=ice)
     _progress(
         f"solved in {plan.solver.iterations} iterations, {plan.solver.solve_time_s:.3f} s; "
         "checking densely with Pinocchio"
@@ -296,11 +332,10 @@ def plan_and_write(
     approach = approach_segment()
     series = plan.series(approach=approach)
     approach_traction = float(np.max(series.traction_ratio[series.segment == 0]))
-    rel = plan.release
-    rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad)
+    rest = _rest(plan, ice)
     if paths.plan_file is not None:
         _progress(f"writing the plan file {paths.plan_file}")
-        plan.save(outputs.stage(paths.plan_file))
+        plan.save(outputs.stage(paths.plan_file), approach=approach)
     if paths.plot is not None:
         _progress(f"drawing {paths.plot}")
         _plot(outputs.stage(paths.plot), plan, approach, series, throw, target, stones)
@@ -322,6 +357,23 @@ def plan_and_write(
         html_frames=frames,
         wall_time_s=time.perf_counter() - wall,
     )
+
+
+def _rest(plan: ThrowPlan, ice: str) -> np.ndarray:
+    """Where the released stone stops on an empty sheet [m]: the paper's glide (eq 4, 6), or
+    the curled glide of ``ice`` with the release spin."""
+    from sim.model import glide_end
+
+    rel = plan.release
+    if ice == "paper":
+        return np.asarray(glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad))
+    from sim.ice import get_ice
+    from sim.multistone import simulate_throw
+    from sim.throw import Throw
+
+    released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, plan.throw.spin)
+    result = simulate_throw(released, np.zeros((0, 2)), plan.sheet, plan.stone, ice=get_ice(ice))
+    return np.asarray(result.final_xy[0])
 
 
 def _plot(path, plan, approach, series, throw, target, stones) -> str:

@@ -209,3 +209,80 @@ def test_given_throw_text_output_and_single_plot(tmp_path):
     assert list(tmp_path.iterdir()) == [png]
     code, text, _ = _run("plan", "--y0", "0.05", "--speed", "1.2", "--heading", "0.02")
     assert code == 0 and "release errors:" in text and "approach:" in text
+
+
+@pytest.fixture(scope="module")
+def spun(tmp_path_factory):
+    """The issue's command: a draw to (9.4, 0) with the wrist giving 0.6 rad/s."""
+    out = tmp_path_factory.mktemp("plan") / "spin"
+    code, stdout, stderr = _run(
+        "plan", "--target", "9.4", "0", "--spin", "0.6", "--out", str(out), "--json"
+    )
+    assert code == 0, stderr
+    return json.loads(stdout), out
+
+
+def _yaw(quaternion) -> float:
+    x, y, z, w = quaternion
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def test_a_plan_with_spin_releases_the_stone_turning(spun):
+    """``--spin 0.6``: the throw and the plan's release carry omega0 = 0.6 rad/s (the dense
+    check's spin error under 1e-9 rad/s), every limit holds, and the plan file stores the spin
+    and the approach (format version 2)."""
+    result, out = spun
+    assert result["throw"]["spin"] == 0.6
+    assert result["release"]["spin"] == pytest.approx(0.6, abs=1e-12)
+    assert result["check"]["release_spin_error_rad_s"] < 1e-9
+    assert result["check"]["max_ratio"] <= 1.0 + RATIO_TOL
+    assert result["ice"] == "paper"
+    plan = load_plan_file(out / "plan.npz")
+    assert plan.format_version == 2 and plan.spin_rad_s == 0.6 and plan.ice == "paper"
+    assert plan.approach is not None
+    assert plan.check().release_spin_error_rad_s < 1e-9
+
+
+def test_the_animation_shows_the_stone_turning(spun):
+    """The held stone's orientation track turns with the wrist before the release and by
+    omega0 t (the paper's ice keeps the spin while the stone slides) over the glide."""
+    result, out = spun
+    html = (out / "plan.html").read_text(encoding="utf-8")
+    (anim,) = [c for c in _commands(html) if c["type"] == "set_animation"]
+    tracks = {a["path"]: a["clip"] for a in anim["animations"]}
+    stone = tracks["/meshcat/curlbot/visuals/held_stone"]
+    (turning,) = [t for t in stone["tracks"] if t["name"] == ".quaternion"]
+    yaw = np.unwrap([_yaw(k["value"]) for k in turning["keys"]])
+    times = np.array([k["time"] for k in turning["keys"]]) / stone["fps"]
+    times += result["approach"]["start_s"]
+    release = result["release_time_s"]
+    glide = result["throw"]["speed"] / PAPER_STONE.deceleration_m_s2
+    after = times >= release + 1.0 / 30.0
+    turned = yaw[after] - np.interp(release, times, yaw)
+    # the frames are 1/30 s apart: the release falls between two, a 0.02 rad phase at most
+    assert np.allclose(turned, 0.6 * (times[after] - release), atol=0.6 / 30.0)
+    assert yaw[-1] - yaw[0] > 0.6 * glide  # it turned during the push too
+
+
+def test_a_curled_draw_rests_on_its_target(tmp_path):
+    """``--ice paper_curl``: the draw is aimed on the curled glide (Newton), so the planned
+    release stops on the target (1e-6 m), and the plan file names the ice."""
+    code, stdout, stderr = _run(
+        "plan", "--target", "9.0", "0.3", "--spin", "-0.5", "--ice", "paper_curl",
+        "--out", str(tmp_path / "curl"), "--no-html", "--json",
+    )  # fmt: skip
+    assert code == 0, stderr
+    result = json.loads(stdout)
+    assert np.allclose(result["stone_rest_xy"], [9.0, 0.3], atol=1e-6)
+    assert result["throw"]["heading"] != pytest.approx(math.atan2(0.3, 9.0 - 3.3), abs=1e-3)
+    assert load_plan_file(tmp_path / "curl" / "plan.npz").ice == "paper_curl"
+
+
+def test_a_spin_beyond_the_wrist_is_one_error_line():
+    """``--rotation ccw`` (pi/2 rad/s) is beyond the wrist's 0.838 rad/s: exit 2, one error
+    line naming the spin bound with both numbers."""
+    code, stdout, stderr = _run("plan", "--target", "9.4", "0", "--rotation", "ccw")
+    assert code == 2 and stdout == ""
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1
+    assert errors[0].startswith("error: infeasible throw: spin needs 1.5708, limit is 0.83692")
