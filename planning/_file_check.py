@@ -12,7 +12,8 @@ the dense check of :meth:`planning.plan.ThrowPlan.check`
   two ends, (v_(k+1) - v_k) / h, exact but for round-off;
 * the retraction is the arm's motion of :func:`planning.plan.retract_path`, which depends on the
   robot alone: it is rebuilt from the robot model, with the base at rest where the file's
-  retraction samples hold it;
+  retraction samples hold it (and the wrist turned as the braking left it, after a throw with
+  spin);
 * the approach before the push (format version 2, optional) is the arm's motion of
   :func:`planning.approach.approach_segment` from the home in its first sample, which depends on
   the robot and that home alone: it is rebuilt the same way (:func:`plan_file_approach`), with
@@ -30,25 +31,35 @@ violate are what the check reports, not errors.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 
 from planning._segments import KnotSegment, PlanCheck, RetractSegment, Segment, check_segments
 from planning.optimize import PlanningRobot
-from planning.plan import ARM_ACCELERATION_LIMIT_RAD_S2, retract_path
+from planning.plan import ARM_ACCELERATION_LIMIT_RAD_S2, TurnedRetract, retract_path
 from planning.retime import JointLimits, RetimedSegment
+from planning.wheels import wheel_loads
+from planning.wrist import WRIST_JOINT
+from robots.angles import a_from_angle_accelerations, q_from_angles, v_from_angle_rates
 from robots.errors import InvalidParameter, PlanFileError, RetimingFailed
-from robots.model import build_arm_model
+from robots.model import STONE_FRAME, build_arm_model
 from robots.params import RobotSpec
-from sim.params import Sheet, Stone
+from sim.params import GRAVITY, Sheet, Stone
 from sim.throw import Throw
 
 if TYPE_CHECKING:
     from planning.plan_file import PlanFile
 
-__all__ = ["MOTION_TOL", "check_plan_file", "plan_file_segments", "plan_file_approach"]
+__all__ = [
+    "MOTION_TOL",
+    "check_plan_file",
+    "plan_file_segments",
+    "plan_file_approach",
+    "planned_wheel_loads",
+]
 
 MOTION_TOL = 1e-6
 """Largest disagreement, in [m] or [rad] for positions and [m/s] or [rad/s] for rates, between
@@ -142,7 +153,10 @@ def plan_file_segments(plan: PlanFile, robot: PlanningRobot) -> tuple[Segment, .
     arm = build_arm_model(robot.spec, payload=None, geometry=False)
     limits = JointLimits.from_model(arm.model, ARM_ACCELERATION_LIMIT_RAD_S2)
     retimed = retract_path(robot, arm.model, arm.model.createData(), limits)
-    retract = RetractSegment("retract", t[stop], traj.base_pose[stop + 1], retimed)
+    retract: Segment = RetractSegment("retract", t[stop], traj.base_pose[stop + 1], retimed)
+    turn = float(traj.arm_q[stop, WRIST_JOINT] - robot.grasp.arm_angles_rad[WRIST_JOINT])
+    if turn != 0.0:  # a throw with spin leaves the wrist turned (planning.plan.TurnedRetract)
+        retract = TurnedRetract(retract, turn)
     sample = retract.evaluate(t[stop:])
     rebuilt = np.hstack([sample.base_pose, sample.arm_q, sample.base_rate, sample.arm_dq])
     saved = np.hstack([pos[stop:], rate[stop:]])
@@ -216,3 +230,59 @@ def check_plan_file(plan: PlanFile, samples_per_segment: int = 2000) -> PlanChec
     if plan.approach is not None:
         plan_file_approach(plan)
     return check_segments(robot, parts, throw, int(samples_per_segment), sheet)
+
+
+def planned_wheel_loads(plan: PlanFile) -> Callable[[np.ndarray], np.ndarray]:
+    """The planner's normal load on each wheel during the push of ``plan``, as a function of time.
+
+    The loads are those of the dense check (:func:`planning._segments.sample_part`): the support
+    wrench of Pinocchio's inverse dynamics of the robot holding the stone (its weight on the
+    ice, its sliding friction against phi0) on the push rebuilt from the file, split over the
+    wheels as a rigid chassis on four equal springs (:func:`planning.wheels.wheel_loads`). A
+    torque about the vertical (the stone's running band) moves only the wrench's Mz, which no
+    load depends on.
+
+    Returns:
+        A function of times (K,) [s] (clipped to the push) giving the loads (K, 4) [N], wheels in
+        ``robots.params.WHEEL_NAMES`` order.
+
+    Raises:
+        PlanFileError: if the file lacks what the rebuilt push needs (see
+            :func:`plan_file_segments`; the throw, robot and stone in its meta).
+    """
+    meta = plan.meta
+    throw = _parameters(meta, "throw", Throw)
+    robot = PlanningRobot(_parameters(meta, "robot", RobotSpec), _parameters(meta, "stone", Stone))
+    push = plan_file_segments(plan, robot)[0]
+    model = robot.held.model
+    data = model.createData()
+    frame = model.getFrameId(STONE_FRAME)
+    joint = model.frames[frame].parentJoint
+    e = np.array(throw.velocity) / max(throw.speed, 1e-300)
+    f = np.r_[-robot.stone.friction_force_n * e, robot.stone.mass_kg * GRAVITY]
+
+    def loads(times) -> np.ndarray:
+        ts = np.clip(np.atleast_1d(np.asarray(times, dtype=float)), push.t0, push.t1)
+        sample = push.evaluate(ts)
+        plain = np.hstack([sample.base_pose, sample.arm_q])
+        rate = np.hstack([sample.base_rate, sample.arm_dq])
+        acc = np.hstack([sample.base_acc, sample.arm_ddq])
+        qs = q_from_angles(model, plain)
+        vs = v_from_angle_rates(model, plain, rate)
+        accs = a_from_angle_accelerations(model, plain, rate, acc)
+        support = []
+        for qi, vi, ai in zip(qs, vs, accs, strict=True):
+            pin.forwardKinematics(model, data, qi, vi, ai)
+            pin.updateFramePlacements(model, data)
+            p_stone = data.oMf[frame].translation
+            fext = pin.StdVec_Force()
+            for _ in range(model.njoints):
+                fext.append(pin.Force.Zero())
+            fext[joint] = data.oMi[joint].actInv(pin.Force(f, np.cross(p_stone, f)))
+            pin.rnea(model, data, qi, vi, ai, fext)
+            wrench = data.f[1]  # what the ice applies to the base, base axes at its origin
+            support.append(np.r_[wrench.linear, wrench.angular])
+        w = np.array(support).reshape(-1, 6)
+        return np.column_stack(wheel_loads(robot.contacts_xy, w[:, 2], w[:, 3], w[:, 4]))
+
+    return loads

@@ -1,7 +1,12 @@
 """``curlbot validate``: run a plan file in the Drake contact simulation, compare and judge.
 
 The result carries Drake's verdict (:class:`sim.drake.validate.Verdict`): ``"pass"`` or
-``"fail"`` with the failed checks as reasons, each with its value and bound. Exit status:
+``"fail"`` with the failed checks as reasons, each with its value and bound. For a plan file
+with the planner's meta and velocities, the verdict includes ``wheel_load``: each wheel's normal
+load in Drake during the push against the planner's (:func:`planning._file_check.
+planned_wheel_loads`), as a fraction of the mean wheel load; for other files the report says
+why the loads were not compared (``wheel_loads_not_compared``). The report also names the plan
+file's format version, spin and ice. Exit status:
 0 for a pass, :data:`EXIT_FAIL` (3) for a failed verdict, 2 for bad input (the CLI's rule for
 curlbot's errors).
 """
@@ -119,19 +124,34 @@ def validate_and_write(
         :meth:`sim.drake.validate.ValidationReport.as_dict` (``verdict``, ``reasons``,
         ``checks``, the release errors and the rest positions) and, with ``html``, its path.
     """
+    from planning._file_check import planned_wheel_loads
     from planning.plan_file import load_plan_file
+    from robots.errors import PlanFileError
     from sim.drake.validate import validate
 
     plan = load_plan_file(plan_file)
     parameters = _parameters(plan.meta)
+    try:
+        loads, not_compared = planned_wheel_loads(plan), None
+    except PlanFileError as e:
+        loads, not_compared = None, str(e)
     progress(
         "validate",
         f"executing the {plan.trajectory.duration_s:.1f} s plan in Drake among "
         f"{len(stones)} stone(s), then the glide to rest",
     )
-    report = validate(plan.trajectory, stones, meshes=html is not None, **parameters)
+    report = validate(
+        plan.trajectory,
+        stones,
+        meshes=html is not None,
+        planned_wheel_loads=loads,
+        **parameters,
+    )
     progress("validate", f"simulated {report.sim_time_s:.1f} s in {report.wall_time_s:.1f} s")
     out = report.as_dict()
+    out["plan"] = {"format_version": plan.format_version, "spin": plan.spin_rad_s, "ice": plan.ice}
+    if not_compared is not None:
+        out["wheel_loads_not_compared"] = not_compared
     if html is not None:
         progress("validate", f"writing Drake's replay {html}")
         report.write_replay_html(outputs.stage(html))
@@ -176,6 +196,16 @@ def format_text(result: dict) -> str:
         f"{result['peak_traction_ratio']:.3f}; "
         f"{result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s",
     ]
+    loads = result.get("wheel_loads")
+    if loads is not None:
+        lines.append(
+            f"wheel loads in Drake against the plan (push, {loads['steps']} steps): largest gap "
+            f"{100.0 * loads['max_gap_rel']:.2f} % of the mean wheel load "
+            f"{loads['mean_load_n']:.2f} N ({loads['worst_wheel']} at {loads['worst_time_s']:.3f}"
+            f" s), rms {100.0 * loads['rms_gap_rel']:.2f} %"
+        )
+    elif "wheel_loads_not_compared" in result:
+        lines.append(f"wheel loads not compared: {result['wheel_loads_not_compared']}")
     if "html" in result:
         lines.append(f"html: {result['html']}")
     return "\n".join(lines)

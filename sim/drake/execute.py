@@ -38,10 +38,12 @@ Every step the executor reads the robot scene's state and sets the actuation, a 
 
 Measured: the stone's state at the release (the last held state; the grip applies no force
 after it, so the velocity is continuous), the base and arm tracking errors, the wheels'
-horizontal contact forces (peak total against F_m_h, peak per wheel against mu N), the time any
-wheel slides on the ice in each phase (push, braking, stopped), the time a wheel motor is held
-at its speed limit and the peak wheel speed, the arm's joint rates against their limits, every
-robot-stone contact and the robot's smallest clearance to a stone after the release.
+horizontal contact forces (peak total against F_m_h, peak per wheel against mu N), each wheel's
+normal and horizontal contact force at every step (:class:`WheelForceLog`, from Drake's contact
+results), the time any wheel slides on the ice in each phase (push, braking, stopped), the time
+a wheel motor is held at its speed limit and the peak wheel speed, the arm's joint rates against
+their limits, every robot-stone contact and the robot's smallest clearance to a stone after the
+release.
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ __all__ = [
     "TrackingErrors",
     "RobotStoneContact",
     "LimitUse",
+    "WheelForceLog",
     "ExecutionResult",
     "execute",
     "PHASES",
@@ -199,6 +202,29 @@ class LimitUse(NamedTuple):
     joint_rate_limit_s: float
 
 
+class WheelForceLog(NamedTuple):
+    """Each wheel's contact force from the ice at every step of the robot scene (Drake's contact
+    results), wheels in ``robots.params.WHEEL_NAMES`` order (the planner's, ``RobotSpec.
+    wheel_contact_points_in_base``).
+
+    Attributes:
+        t: (K,) the end time [s] of each step.
+        phase: (K,) index into :data:`PHASES` of each step.
+        normal_n: (K, 4) each wheel's normal contact force [N] (its load on the ice).
+        horizontal_n: (K, 4, 2) the ice's force on each wheel in the sheet's plane, (x, y) in
+            the sheet frame [N] (the ice is level: the friction force).
+    """
+
+    t: np.ndarray
+    phase: np.ndarray
+    normal_n: np.ndarray
+    horizontal_n: np.ndarray
+
+    def in_phase(self, phase: str) -> np.ndarray:
+        """(K,) flags of the steps in ``phase`` (one of :data:`PHASES`)."""
+        return self.phase == PHASES.index(phase)
+
+
 @dataclass(frozen=True, eq=False)
 class ExecutionResult:
     """What the robot scene produced.
@@ -225,6 +251,7 @@ class ExecutionResult:
             :meth:`StoneScene.run_to_rest`).
         log_t: (S,) logged times [s].
         log_q: (S, nq) the robot scene's positions at them (for replays).
+        wheel_forces: Each wheel's normal and horizontal contact force at every step.
     """
 
     release: ReleaseMeasurement
@@ -246,6 +273,7 @@ class ExecutionResult:
     stones: StoneScene = field(repr=False)
     log_t: np.ndarray = field(repr=False)
     log_q: np.ndarray = field(repr=False)
+    wheel_forces: WheelForceLog = field(repr=False)
 
 
 def _yaw(R: np.ndarray) -> float:
@@ -364,6 +392,7 @@ class _Coupled:
         self.measure_loads = True
         self.touches: dict[tuple[str, int], list] = {}
         self.clearance = math.inf
+        self.wheel_log: list[tuple[float, int, np.ndarray, np.ndarray]] = []
 
     def stone_states(self) -> tuple[np.ndarray, np.ndarray]:
         """Each stone's pose (K, 7) and velocity (K, 6) in the robot scene."""
@@ -423,7 +452,7 @@ class _Coupled:
     def after_step(self, t: float, dt: float, phase: str, held: bool) -> None:
         """Measure the step that ended at ``t`` and pass its robot-stone impulses on."""
         results = self.contacts_port.Eval(self.ctx)
-        total, slid, loads = 0.0, False, np.zeros(4)
+        total, slid, loads, horizontal = 0.0, False, np.zeros(4), np.zeros((4, 2))
         for n in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(n)
             a, b = info.bodyA_index(), info.bodyB_index()
@@ -436,7 +465,9 @@ class _Coupled:
                     continue
                 nhat = info.point_pair().nhat_BA_W
                 fn = float(f @ nhat)
-                loads[self.wheel_order[a if a in self.wheels else b]] = abs(fn)
+                wheel = self.wheel_order[a if a in self.wheels else b]
+                loads[wheel] += abs(fn)
+                horizontal[wheel] += f[:2] if b in self.wheels else -f[:2]  # f acts on B
                 ft = float(np.linalg.norm(f - fn * nhat))
                 total += ft
                 if fn != 0.0:
@@ -448,6 +479,7 @@ class _Coupled:
             elif held and self.held_body in (a, b):  # the held stone strikes a stone
                 self._touch(a, b, f, info, t, dt, phase, held)
         self.peak_force = max(self.peak_force, total)
+        self.wheel_log.append((t, PHASES.index(phase), loads, horizontal))
         if self.measure_loads:
             self.loads = loads
         if slid:
@@ -492,6 +524,16 @@ class _Coupled:
             for (body, stone), record in self.touches.items()
         ]
         return tuple(sorted(found, key=lambda c: (c.first_time_s, c.stone, c.body)))
+
+    def wheel_forces(self) -> WheelForceLog:
+        """The wheels' contact forces recorded at every step."""
+        log = self.wheel_log
+        return WheelForceLog(
+            np.array([t for t, _, _, _ in log]),
+            np.array([p for _, p, _, _ in log], dtype=int),
+            np.array([n for _, _, n, _ in log]).reshape(-1, 4),
+            np.array([h for _, _, _, h in log]).reshape(-1, 4, 2),
+        )
 
     def limits(self) -> LimitUse:
         """The limit use recorded."""
@@ -718,6 +760,7 @@ def execute(
         stones=coupled.stones,
         log_t=np.array(log_t),
         log_q=np.array(log_q),
+        wheel_forces=coupled.wheel_forces(),
     )
 
 

@@ -10,6 +10,11 @@ compares
   (``final_analytic``: the gap is Drake's contact physics alone) and from the planned release
   (``final_planned``: the gap adds the robot's execution error).
 
+Given the planner's normal load on each wheel (``planned_wheel_loads``, a function of time: the
+planning layer's, e.g. :func:`planning._file_check.planned_wheel_loads`), it also compares each
+wheel's normal contact force in Drake at every step of the push with the planned one
+(:class:`WheelLoadGap`), as a fraction of the mean planned wheel load.
+
 The report carries a :class:`Verdict`: every check of :class:`VerdictBounds` with its value and
 bound, and "pass" only if all pass. A failed verdict is a result, not an error.
 """
@@ -19,13 +24,15 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from robots._validate import non_negative
-from robots.params import PAPER_ROBOT, RobotSpec
+from robots.errors import InvalidParameter
+from robots.params import PAPER_ROBOT, WHEEL_NAMES, RobotSpec
 from robots.trajectory import ReleaseState, Trajectory
 from sim.batch import as_points
 from sim.drake.control import DEFAULT_CONTROL, ControlParams
@@ -34,6 +41,7 @@ from sim.drake.execute import (
     ExecutionResult,
     ReleaseMeasurement,
     TrackingErrors,
+    WheelForceLog,
     execute,
 )
 from sim.drake.glide import GlideResult
@@ -47,6 +55,8 @@ __all__ = [
     "VerdictBounds",
     "DEFAULT_BOUNDS",
     "ValidationReport",
+    "WheelLoadGap",
+    "wheel_load_gap",
     "validate",
     "analytic_finals",
     "judge",
@@ -73,6 +83,9 @@ class VerdictBounds:
             (started from Drake's release).
         robot_stone_impulse_n_s: Largest impulse [N s] a robot body may give a stone (0: any
             contact fails).
+        wheel_load_rel: Largest gap between a wheel's normal load in Drake and the planned one
+            at any step of the push, as a fraction of the mean planned wheel load (checked
+            when the planned loads are given).
     """
 
     release_speed_rel: float = 0.01
@@ -85,6 +98,7 @@ class VerdictBounds:
     arm_tracking_rad: float = 0.01
     rest_gap_m: float = 0.05
     robot_stone_impulse_n_s: float = 0.0
+    wheel_load_rel: float = 0.1
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -92,8 +106,6 @@ class VerdictBounds:
                 object.__setattr__(self, name, non_negative(name, getattr(self, name)))
         slip = tuple(non_negative("wheel_slip_s", float(b)) for b in self.wheel_slip_s)
         if len(slip) != len(PHASES):
-            from robots.errors import InvalidParameter
-
             raise InvalidParameter("wheel_slip_s", slip, f"{len(PHASES)} bounds, {PHASES}")
         object.__setattr__(self, "wheel_slip_s", slip)
 
@@ -181,6 +193,78 @@ class Verdict:
         }
 
 
+class WheelLoadGap(NamedTuple):
+    """Each wheel's normal load in Drake during the push against the planned one.
+
+    Attributes:
+        t: (K,) the push's step times [s].
+        planned_n: (K, 4) the planned loads [N], wheels in ``WHEEL_NAMES`` order.
+        executed_n: (K, 4) Drake's normal contact forces [N] (:class:`WheelForceLog`).
+        mean_load_n: The mean planned wheel load over the push [N] (a quarter of the weight the
+            wheels carry).
+        max_gap_rel: Largest |executed - planned| over the steps and wheels / ``mean_load_n``.
+        rms_gap_rel: Root mean square of executed - planned over the steps and wheels /
+            ``mean_load_n``.
+        worst_wheel: The wheel of the largest gap (``WHEEL_NAMES``).
+        worst_time_s: Its time [s].
+    """
+
+    t: np.ndarray
+    planned_n: np.ndarray
+    executed_n: np.ndarray
+    mean_load_n: float
+    max_gap_rel: float
+    rms_gap_rel: float
+    worst_wheel: str
+    worst_time_s: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """The summary as JSON types (without the time series)."""
+        return {
+            "max_gap_rel": self.max_gap_rel,
+            "rms_gap_rel": self.rms_gap_rel,
+            "mean_load_n": self.mean_load_n,
+            "worst_wheel": self.worst_wheel,
+            "worst_time_s": self.worst_time_s,
+            "steps": int(self.t.size),
+        }
+
+
+def wheel_load_gap(
+    forces: WheelForceLog, planned_wheel_loads: Callable[[np.ndarray], np.ndarray]
+) -> WheelLoadGap:
+    """Compare Drake's wheel loads during the push with ``planned_wheel_loads`` (times (K,) [s]
+    to loads (K, 4) [N], ``WHEEL_NAMES`` order) at the push's steps.
+
+    Raises:
+        InvalidParameter: if the planned loads are not finite and positive of shape (K, 4).
+    """
+    push = forces.in_phase("push")
+    t, executed = forces.t[push], forces.normal_n[push]
+    planned = np.asarray(planned_wheel_loads(t), dtype=float)
+    if planned.shape != executed.shape or not np.all(np.isfinite(planned)) or t.size == 0:
+        raise InvalidParameter(
+            "planned_wheel_loads",
+            f"shape {planned.shape}",
+            f"finite loads of shape {executed.shape}",
+        )
+    mean = float(np.mean(planned))
+    if mean <= 0.0:
+        raise InvalidParameter("planned_wheel_loads", mean, "a positive mean load [N]")
+    gap = np.abs(executed - planned)
+    k, i = np.unravel_index(int(np.argmax(gap)), gap.shape)
+    return WheelLoadGap(
+        t,
+        planned,
+        executed,
+        mean,
+        float(gap[k, i]) / mean,
+        float(np.sqrt(np.mean(gap**2))) / mean,
+        WHEEL_NAMES[i],
+        float(t[k]),
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class ValidationReport:
     """Drake's execution of a throw against the plan and the analytic model.
@@ -213,6 +297,8 @@ class ValidationReport:
         execution, glide: The two scenes' full results (logs for replays).
         spec, sheet, stone: The parameters the throw was validated with.
         layout_xy: (M, 2) the resting stones it was validated among [m].
+        wheel_loads: Drake's wheel loads during the push against the planned ones (None if the
+            planned loads were not given).
     """
 
     release_planned: ReleaseState
@@ -245,6 +331,7 @@ class ValidationReport:
     sheet: Sheet = field(default=PAPER_SHEET, repr=False)
     stone: Stone = field(default=PAPER_STONE, repr=False)
     layout_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    wheel_loads: WheelLoadGap | None = field(default=None, repr=False)
 
     @property
     def rest_gaps_m(self) -> np.ndarray:
@@ -315,6 +402,7 @@ class ValidationReport:
             if math.isfinite(run.min_clearance_m)
             else None,
             "rest_gaps_m": self.rest_gaps_m.tolist(),
+            "wheel_loads": None if self.wheel_loads is None else self.wheel_loads.as_dict(),
             "sim_time_s": self.sim_time_s,
             "wall_time_s": self.wall_time_s,
             "real_time_factor": self.real_time_factor,
@@ -426,9 +514,11 @@ def judge(
     drake: GlideResult,
     model: SimulationResult,
     bounds: VerdictBounds = DEFAULT_BOUNDS,
+    wheel_loads: WheelLoadGap | None = None,
 ) -> Verdict:
     """The verdict on a run: the release against the plan, the robot against its limits and
-    the stones, each stone's rest and in-play flag against the model from Drake's release.
+    the stones, each stone's rest and in-play flag against the model from Drake's release, and
+    (if given) the wheels' loads during the push against the planned ones.
 
     Args:
         planned: The planned release.
@@ -436,9 +526,23 @@ def judge(
         drake: The stones' run to rest.
         model: The analytic model from Drake's release.
         bounds: The bounds.
+        wheel_loads: The wheel loads' gap to the plan (:func:`wheel_load_gap`), or None.
     """
     checks = _release_checks(planned, run.release, bounds)
     checks += _robot_checks(run, bounds)
+    if wheel_loads is not None:
+        checks.append(
+            _check(
+                "wheel_load",
+                wheel_loads.max_gap_rel,
+                bounds.wheel_load_rel,
+                "of the mean wheel load",
+                wheel=wheel_loads.worst_wheel,
+                time_s=wheel_loads.worst_time_s,
+                rms_gap_rel=wheel_loads.rms_gap_rel,
+                mean_load_n=wheel_loads.mean_load_n,
+            )
+        )
     checks += _stone_checks(drake, model, bounds)
     return Verdict(tuple(checks))
 
@@ -455,6 +559,7 @@ def validate(
     meshes: bool = False,
     bounds: VerdictBounds = DEFAULT_BOUNDS,
     handoff_s: float | None = None,
+    planned_wheel_loads: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> ValidationReport:
     """Execute ``trajectory`` in Drake among resting ``stones``, compare with the models, judge.
 
@@ -469,6 +574,9 @@ def validate(
         meshes: Load the arm's visual meshes (for a replay).
         bounds: The verdict's bounds.
         handoff_s: When the robot scene ends (see :func:`sim.drake.execute.execute`).
+        planned_wheel_loads: The planner's normal load on each wheel during the push: times
+            (K,) [s] to loads (K, 4) [N] in ``WHEEL_NAMES`` order; if given, each wheel's load
+            in Drake is compared with it (:class:`WheelLoadGap`, the ``wheel_load`` check).
 
     Raises:
         InvalidParameter: see :func:`sim.drake.execute.execute`; OverlappingStones or
@@ -492,6 +600,11 @@ def validate(
         control=control,
         meshes=meshes,
         handoff_s=handoff_s,
+    )
+    loads = (
+        None
+        if planned_wheel_loads is None
+        else wheel_load_gap(run.wheel_forces, planned_wheel_loads)
     )
     rest = run.stones.run_to_rest()
     rel = run.release
@@ -524,11 +637,12 @@ def validate(
         max_tilt_rad=rest.max_tilt_rad,
         sim_time_s=rest.rest_time_s - float(trajectory.t[0]),
         wall_time_s=time.perf_counter() - wall,
-        verdict=judge(planned, run, rest, model, bounds),
+        verdict=judge(planned, run, rest, model, bounds, loads),
         execution=run,
         glide=rest,
         spec=spec,
         sheet=sheet,
         stone=stone,
         layout_xy=layout,
+        wheel_loads=loads,
     )

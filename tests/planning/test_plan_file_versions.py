@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planning._file_check import planned_wheel_loads
 from planning.plan_file import (
     DEFAULT_ICE,
     FORMAT_VERSION,
@@ -249,3 +250,30 @@ def test_version_2_meta_on_a_version_1_file_is_refused(tmp_path):
     np.savez(tmp_path / "relabelled.npz", **arrays)
     with pytest.raises(PlanFileError, match="lacks the key.s. spin, ice of format version 2"):
         load_plan_file(tmp_path / "relabelled.npz")
+
+
+# --- the planned wheel loads --------------------------------------------------------------------
+
+
+def test_planned_wheel_loads_are_the_dense_checks():
+    """planned_wheel_loads gives, at the push's times, loads that carry the robot's weight and
+    are the loads of the dense check: with them, the dense check's traction ratios times mu N_i
+    sum to its total of the wheel-force norms."""
+    from planning._file_check import plan_file_segments
+    from planning._segments import sample_part
+    from planning.optimize import PlanningRobot
+    from robots.params import RobotSpec
+    from sim.params import GRAVITY, Stone
+
+    plan = load_plan_file(V1_FILE)
+    loads = planned_wheel_loads(plan)
+    robot = PlanningRobot(RobotSpec(**plan.meta["robot"]), Stone(**plan.meta["stone"]))
+    push = plan_file_segments(plan, robot)[0]
+    ts = np.linspace(push.t0, push.t1, 200)
+    n = loads(ts)
+    assert n.shape == (200, 4) and np.all(n > 0.0)
+    np.testing.assert_allclose(n.sum(axis=1), robot.mass_kg * GRAVITY, rtol=1e-9)
+    s = sample_part(robot, push, V1_THROW, ts)
+    norms = (s.wheel_traction_ratio * robot.friction_coefficient * n).sum(axis=1)
+    np.testing.assert_allclose(norms, s.traction_force_n, rtol=1e-9)
+    np.testing.assert_array_equal(loads(np.array([-1.0, 1e3])), loads(np.array([push.t0, push.t1])))
