@@ -281,6 +281,16 @@ class Sweep:
         chord = np.hypot(self.end_x - launch.x, self.end_y - launch.y)
         path = glide._distance_to_rest(launch.speed)
         self.whole = _capsule_radius(path, chord, self.error_m)
+        # The whole capsules' bounding boxes (B, 4): least and largest x, least and largest y.
+        self.box = np.stack(
+            [
+                np.minimum(launch.x, self.end_x) - self.whole,
+                np.maximum(launch.x, self.end_x) + self.whole,
+                np.minimum(launch.y, self.end_y) - self.whole,
+                np.maximum(launch.y, self.end_y) + self.whole,
+            ],
+            axis=1,
+        )
         m = _PIECES
         self._built = np.zeros(count, dtype=bool)
         grid = (count, m + 1)
@@ -411,7 +421,13 @@ class Sweep:
         x0, y0, x1, y1 = self.launch.x, self.launch.y, self.end_x, self.end_y
         single = np.flatnonzero(j < 0)
         if single.size:
-            a, q = i[single], point[single]
+            # The bounding boxes first (one gather), the capsules of what they leave.
+            box, q = self.box[i[single]], point[single]
+            px, py = q[:, 0], q[:, 1]
+            inside = (px >= box[:, 0] - reach) & (px <= box[:, 1] + reach)
+            inside &= (py >= box[:, 2] - reach) & (py <= box[:, 3] + reach)
+            single, q = single[inside], q[inside]
+            a = i[single]
             square = _point_segment_square(q[:, 0], q[:, 1], x0[a], y0[a], x1[a], y1[a])
             single = single[square <= (reach + self.whole[a]) ** 2]
         for start in range(0, single.size, _BLOCK):
@@ -419,6 +435,10 @@ class Sweep:
             out[block] = self._contacts_at_rest(i[block], point[block], distance)
         both = np.flatnonzero(j >= 0)
         if both.size:
+            ba, bb = self.box[i[both]], self.box[j[both]]
+            inside = (ba[:, 0] <= bb[:, 1] + reach) & (bb[:, 0] <= ba[:, 1] + reach)
+            inside &= (ba[:, 2] <= bb[:, 3] + reach) & (bb[:, 2] <= ba[:, 3] + reach)
+            both = both[inside]
             a, b = i[both], j[both]
             gap = _segment_distance(x0[a], y0[a], x1[a], y1[a], x0[b], y0[b], x1[b], y1[b])
             both = both[gap - self.whole[a] - self.whole[b] <= reach]

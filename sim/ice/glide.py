@@ -96,7 +96,13 @@ _SERIES_BELOW = 0.1
 _SERIES_TERMS = 16
 
 _NEWTON_STEPS = 4
-"""Newton steps after the table's guess: its relative error ~1e-5 squares at each step."""
+"""Newton steps after the table's guess of a speed from a time or a distance: its relative
+error (below 7e-7) squares at each step, to about 2e-15 after one and rounding after two; the
+last two settle the final bit as they always have (a contact found on a speed one bit off can
+move a stone of a crowded house by 1e-9 m after a chain of impacts)."""
+
+_SPIN_NEWTON_STEPS = 4
+"""Newton steps after the table's guess of a speed from a spin decay."""
 
 _K_SERIES = np.array([(-1.0) ** n / (n + 1) for n in range(_SERIES_TERMS)])
 _M_SERIES = np.array([(-1.0) ** n / (n + 2) for n in range(_SERIES_TERMS)])
@@ -110,6 +116,24 @@ def _horner(x: NDArray, coefficients: NDArray) -> NDArray:
         out *= x
         out += c
     return out
+
+
+def _powers_sum(x: NDArray, *series: NDArray) -> list[NDArray]:
+    """``sum_n s[n] x**n`` for each of the ``series`` (16 coefficients each) at ``x`` (1-D,
+    0 <= x < 0.1): the powers ``x**1 .. x**15`` by doubling (x**(n + m) = x**m x**n for the
+    next n of them), summed against all the series in one product (a few array operations
+    whatever the number of terms; the terms fall by a factor of 10 or more, so each sum is
+    good to about one unit of rounding)."""
+    top = _SERIES_TERMS - 1
+    powers = np.empty((top, x.size))
+    powers[0] = x
+    done = 1
+    while done < top:
+        more = min(done, top - done)
+        np.multiply(powers[:more], powers[done - 1], out=powers[done : done + more])
+        done += more
+    tails = np.stack([c[1:] for c in series]) @ powers
+    return [c[0] + tails[n] for n, c in enumerate(series)]
 
 
 def _series_or_direct(x: NDArray, coefficients: NDArray, direct) -> NDArray:
@@ -128,17 +152,22 @@ def _series_or_direct(x: NDArray, coefficients: NDArray, direct) -> NDArray:
 
 def _series_pair(x: NDArray, first: NDArray, second: NDArray, direct) -> tuple[NDArray, NDArray]:
     """Two of :func:`_k`, :func:`_m`, :func:`_n` at once (the same values): ``direct(x)``
-    (both, sharing one logarithm) for ``x >= 0.1``, the series ``first`` and ``second`` below."""
+    (both, sharing one logarithm) for ``x >= 0.1``, the series ``first`` and ``second`` below
+    (:func:`_powers_sum`)."""
     small = x < _SERIES_BELOW
-    if small.all():
-        return _horner(x, first), _horner(x, second)
     if not small.any():
         return direct(x)
-    a, b = np.empty_like(x), np.empty_like(x)
-    xs = x[small]
-    a[small], b[small] = _horner(xs, first), _horner(xs, second)
-    big = ~small
-    a[big], b[big] = direct(x[big])
+    flat = x.ravel()
+    if small.all():
+        a, b = _powers_sum(flat, first, second)
+        return a.reshape(x.shape), b.reshape(x.shape)
+    # The direct form everywhere (the series' arguments moved to 1, where it is finite),
+    # then the series where it belongs.
+    a, b = direct(np.where(small, 1.0, x))
+    where = np.flatnonzero(small)
+    low_a, low_b = _powers_sum(flat[where], first, second)
+    np.put(a, where, low_a)
+    np.put(b, where, low_b)
     return a, b
 
 
@@ -181,16 +210,26 @@ class _Laws:
     def big_a(self) -> float:
         return self.a + self.b * self.c
 
+    @property
+    def constant(self) -> bool:
+        """True for a constant friction ``f = g c`` (``a = 0``): then ``T(v) = v / f`` and
+        ``S(v) = v**2 / (2 f)``, the limits of the closed forms, without the series."""
+        return self.a == 0.0
+
     def decel(self, v: NDArray) -> NDArray:
         return self.g * (self.a / (v + self.b) + self.c)
 
     def time(self, v: NDArray) -> NDArray:
+        if self.constant:
+            return v / (self.g * self.c)
         big_a = self.big_a
         x = (self.c / big_a) * v
         k, m = _series_pair(x, _K_SERIES, _M_SERIES, _km_direct)
         return v * (v * m + self.b * k) / (self.g * big_a)
 
     def distance(self, v: NDArray) -> NDArray:
+        if self.constant:
+            return v * v / (2.0 * self.g * self.c)
         big_a = self.big_a
         x = (self.c / big_a) * v
         m, n = _series_pair(x, _M_SERIES, _N_SERIES, _mn_direct)
@@ -203,11 +242,12 @@ class _Laws:
         above = v > vm
         if above.any():
             va = v[above]
-            den = big_a + self.c * vm
-            log_term = (va - vm) * _k(self.c * (va - vm) / den) / den
-            out[above] += (self.q / self.g) * (
-                (self.a / big_a) * log_term + (self.b / big_a) * np.log(va / vm)
-            )
+            rate = (self.b / big_a) * np.log(va / vm)
+            if not self.constant:  # the friction's a-term (nothing at a = 0)
+                den = big_a + self.c * vm
+                log_term = (va - vm) * _k(self.c * (va - vm) / den) / den
+                rate = (self.a / big_a) * log_term + rate
+            out[above] += (self.q / self.g) * rate
         return out
 
     def heading_series(self, v: NDArray) -> NDArray:
@@ -315,10 +355,11 @@ class _Tables:
 
     @functools.cached_property
     def packed(self) -> NDArray:
-        """The heading and deviation tables side by side, (3, 4, N): the cubic coefficients of
-        ``H``, of the deviation's real part and of its imaginary part (one gather reads all)."""
+        """The heading and deviation tables side by side, (N, 12): per interval the cubic
+        coefficients of ``H``, of the deviation's real part and of its imaginary part (one
+        gather of contiguous rows reads all)."""
         return np.ascontiguousarray(
-            np.stack([self.heading.T, self.deviation.real.T, self.deviation.imag.T])
+            np.concatenate([self.heading, self.deviation.real, self.deviation.imag], axis=1)
         )
 
     def heading_and_displacement(self, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -334,8 +375,11 @@ class _Tables:
             deviation = laws.deviation_series(v)
             return laws.heading_series(v), distance + deviation.real, deviation.imag
         j, t = self._local(np.where(low, 1.0, v))
-        c = np.take(self.packed, j, axis=2)
-        heading, along, across = c[:, 0] + t * (c[:, 1] + t * (c[:, 2] + t * c[:, 3]))
+        c = np.take(self.packed, j, axis=0)
+        heading, along, across = (
+            c[..., n] + t * (c[..., n + 1] + t * (c[..., n + 2] + t * c[..., n + 3]))
+            for n in (0, 4, 8)
+        )
         if low.any():
             heading[low] = laws.heading_series(v[low])
             deviation = laws.deviation_series(v[low])
@@ -353,12 +397,20 @@ class _Tables:
         """The speed [m/s] whose time to rest is ``tau`` [s] (0 <= tau <= T(MAX_SPEED))."""
         laws = self.laws
         e0g = laws.decel(np.zeros(1))[0]
+        if laws.constant:
+            return np.where(tau > 0.0, e0g * tau, 0.0)
         log_tau = np.log(np.where(tau > 0.0, tau, 1.0))
-        guess = np.exp(np.interp(log_tau, np.log(self.node_times), np.log(self.node_speeds)))
+        log_t, log_v = self.log_times
+        guess = np.exp(np.interp(log_tau, log_t, log_v))
         v = np.where(tau < self.node_times[0], e0g * tau, guess)
         for _ in range(_NEWTON_STEPS):
             v = v - (laws.time(v) - tau) * laws.decel(v)
         return np.where(tau > 0.0, np.maximum(v, 0.0), 0.0)
+
+    @functools.cached_property
+    def log_times(self) -> tuple[NDArray, NDArray]:
+        """``ln T`` and ``ln v`` at the table's nodes (for :meth:`speed_at_time`)."""
+        return np.log(self.node_times), np.log(self.node_speeds)
 
     @functools.cached_property
     def log_distances(self) -> tuple[NDArray, NDArray]:
@@ -370,6 +422,8 @@ class _Tables:
         from the tables' guess (``S ~ v**2 / (2 g mu(0))`` below the first node), Newton's
         method on ``S(v) = path`` with ``S'(v) = v / f(v)``."""
         laws = self.laws
+        if laws.constant:
+            return np.sqrt(2.0 * laws.decel(np.zeros(1))[0] * np.maximum(path, 0.0))
         log_s, log_v = self.log_distances
         log_path = np.log(np.where(path > 0.0, path, 1.0))
         guess = np.exp(np.interp(log_path, log_s, log_v))
@@ -393,7 +447,7 @@ class _Tables:
             target = d[above]
             y = np.interp(target, self.node_spin_decay, np.log(self.node_speeds))
             y = np.maximum(y, math.log(laws.v_min))
-            for _ in range(_NEWTON_STEPS):
+            for _ in range(_SPIN_NEWTON_STEPS):
                 v = np.exp(y)
                 y = y - (laws.spin_decay(v) - target) * laws.decel(v) / laws.q
             out[above] = np.exp(y)
