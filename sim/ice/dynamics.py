@@ -281,15 +281,14 @@ class Sweep:
         chord = np.hypot(self.end_x - launch.x, self.end_y - launch.y)
         path = glide._distance_to_rest(launch.speed)
         self.whole = _capsule_radius(path, chord, self.error_m)
-        # The whole capsules' bounding boxes (B, 4): least and largest x, least and largest y.
+        # The whole capsules' bounding boxes (4, B): least and largest x, least and largest y.
         self.box = np.stack(
             [
                 np.minimum(launch.x, self.end_x) - self.whole,
                 np.maximum(launch.x, self.end_x) + self.whole,
                 np.minimum(launch.y, self.end_y) - self.whole,
                 np.maximum(launch.y, self.end_y) + self.whole,
-            ],
-            axis=1,
+            ]
         )
         m = _PIECES
         self._built = np.zeros(count, dtype=bool)
@@ -385,21 +384,23 @@ class Sweep:
     def _line_block(self, rows: NDArray, n: NDArray, offset: NDArray) -> NDArray:
         """:meth:`line_times` of the moving stones ``rows`` (S,), short of their lines."""
         pc = self.pieces(rows)
-        level = n[:, :1] * pc.x[rows] + n[:, 1:] * pc.y[rows]
+        nx, ny = np.ascontiguousarray(n[:, 0]), np.ascontiguousarray(n[:, 1])
+        x, y, radius = (np.take(a, rows, axis=0) for a in (pc.x, pc.y, pc.radius))
+        level = nx[:, None] * x + ny[:, None] * y
         # The capsule of piece k reaches at most its higher end plus its radius along n.
-        top = np.maximum(level[:, :-1], level[:, 1:]) + pc.radius[rows]
+        top = np.maximum(level[:, :-1], level[:, 1:]) + radius
         candidate = top >= offset[:, None] - CONTACT_TOL_M - _SLACK_M
 
         def gap_of(q, x, y, vx, vy):
-            nq = n[q]
-            gap = offset[q] - (nq[:, 0] * x + nq[:, 1] * y)
-            slope = -(nq[:, 0] * vx + nq[:, 1] * vy)
-            return [_Plane(gap, slope, nq[:, 0], nq[:, 1])]
+            nqx, nqy = np.take(nx, q), np.take(ny, q)
+            gap = np.take(offset, q) - (nqx * x + nqy * y)
+            slope = -(nqx * vx + nqy * vy)
+            return [_Plane(gap, slope, nqx, nqy)]
 
         def straight_of(q, x, y, ux, uy):
-            nq = n[q]
-            gap = np.maximum(offset[q] - (nq[:, 0] * x + nq[:, 1] * y), 0.0)
-            rate = nq[:, 0] * ux + nq[:, 1] * uy
+            nqx, nqy = np.take(nx, q), np.take(ny, q)
+            gap = np.maximum(np.take(offset, q) - (nqx * x + nqy * y), 0.0)
+            rate = nqx * ux + nqy * uy
             return np.where(rate > 0.0, gap / np.where(rate > 0.0, rate, 1.0), np.inf)
 
         return _single_search(
@@ -418,46 +419,75 @@ class Sweep:
         """
         out = np.full(i.shape, np.inf)
         reach = distance + CONTACT_TOL_M + _SLACK_M
-        x0, y0, x1, y1 = self.launch.x, self.launch.y, self.end_x, self.end_y
-        single = np.flatnonzero(j < 0)
+        # The bounding boxes first, the capsules of the pairs they leave (gathers of single
+        # rows: np.take, np.compress).
+        single = np.flatnonzero(self._in_box(i, j, point, reach))
         if single.size:
-            # The bounding boxes first (one gather), the capsules of what they leave.
-            box, q = self.box[i[single]], point[single]
-            px, py = q[:, 0], q[:, 1]
-            inside = (px >= box[:, 0] - reach) & (px <= box[:, 1] + reach)
-            inside &= (py >= box[:, 2] - reach) & (py <= box[:, 3] + reach)
-            single, q = single[inside], q[inside]
-            a = i[single]
-            square = _point_segment_square(q[:, 0], q[:, 1], x0[a], y0[a], x1[a], y1[a])
-            single = single[square <= (reach + self.whole[a]) ** 2]
+            a = np.take(i, single)
+            x0, y0, x1, y1, whole = (
+                np.take(r, a)
+                for r in (self.launch.x, self.launch.y, self.end_x, self.end_y, self.whole)
+            )
+            px, py = np.take(point[:, 0], single), np.take(point[:, 1], single)
+            square = _point_segment_square(px, py, x0, y0, x1, y1)
+            single = np.compress(square <= (reach + whole) ** 2, single)
         for start in range(0, single.size, _BLOCK):
             block = single[start : start + _BLOCK]
-            out[block] = self._contacts_at_rest(i[block], point[block], distance)
-        both = np.flatnonzero(j >= 0)
-        if both.size:
-            ba, bb = self.box[i[both]], self.box[j[both]]
-            inside = (ba[:, 0] <= bb[:, 1] + reach) & (bb[:, 0] <= ba[:, 1] + reach)
-            inside &= (ba[:, 2] <= bb[:, 3] + reach) & (bb[:, 2] <= ba[:, 3] + reach)
-            both = both[inside]
-            a, b = i[both], j[both]
-            gap = _segment_distance(x0[a], y0[a], x1[a], y1[a], x0[b], y0[b], x1[b], y1[b])
-            both = both[gap - self.whole[a] - self.whole[b] <= reach]
+            out[block] = self._contacts_at_rest(
+                np.take(i, block), np.take(point, block, axis=0), distance
+            )
+        both = self._moving_pairs(i, j, reach)
         for start in range(0, both.size, _BLOCK):
             block = both[start : start + _BLOCK]
-            out[block] = self._contacts_moving(i[block], j[block], distance)
+            out[block] = self._contacts_moving(np.take(i, block), np.take(j, block), distance)
         return out
+
+    def _in_box(self, i: NDArray, j: NDArray, point: NDArray, reach: float) -> NDArray:
+        """(P,) True for the pairs of :meth:`contact_times` with a stone at rest (``j < 0``)
+        whose point lies within ``reach`` [m] of the moving stone's whole bounding box."""
+        px, py = point[:, 0], point[:, 1]
+        x_lo, x_hi, y_lo, y_hi = (
+            self.box[0] - reach,
+            self.box[1] + reach,
+            self.box[2] - reach,
+            self.box[3] + reach,
+        )
+        inside = j < 0
+        inside &= px >= np.take(x_lo, i)
+        inside &= px <= np.take(x_hi, i)
+        inside &= py >= np.take(y_lo, i)
+        inside &= py <= np.take(y_hi, i)
+        return inside
+
+    def _moving_pairs(self, i: NDArray, j: NDArray, reach: float) -> NDArray:
+        """The pairs of :meth:`contact_times` of two moving stones (``j >= 0``) whose whole
+        bounding boxes, then whole capsules, come within ``reach`` [m]."""
+        both = np.flatnonzero(j >= 0)
+        if not both.size:
+            return both
+        a, b = np.take(i, both), np.take(j, both)
+        box = self.box
+        ba, bb = np.take(box, a, axis=1), np.take(box, b, axis=1)
+        inside = (ba[0] <= bb[1] + reach) & (bb[0] <= ba[1] + reach)
+        inside &= (ba[2] <= bb[3] + reach) & (bb[2] <= ba[3] + reach)
+        both, a, b = (np.compress(inside, r) for r in (both, a, b))
+        x0, y0, x1, y1 = self.launch.x, self.launch.y, self.end_x, self.end_y
+        gap = _segment_distance(x0[a], y0[a], x1[a], y1[a], x0[b], y0[b], x1[b], y1[b])
+        return np.compress(gap - self.whole[a] - self.whole[b] <= reach, both)
 
     def _contacts_at_rest(self, i: NDArray, point: NDArray, distance: float) -> NDArray:
         """:meth:`contact_times` of the moving stones ``i`` (S,) with stones at rest at
         ``point`` (S, 2) [m]."""
         pc = self.pieces(i)
-        px, py = point[:, :1], point[:, 1:]
-        x, y = pc.x[i], pc.y[i]
-        square = _point_segment_square(px, py, x[:, :-1], y[:, :-1], x[:, 1:], y[:, 1:])
-        candidate = square <= (distance + CONTACT_TOL_M + _SLACK_M + pc.radius[i]) ** 2
+        px, py = np.ascontiguousarray(point[:, 0]), np.ascontiguousarray(point[:, 1])
+        x, y, radius = (np.take(a, i, axis=0) for a in (pc.x, pc.y, pc.radius))
+        square = _point_segment_square(
+            px[:, None], py[:, None], x[:, :-1], y[:, :-1], x[:, 1:], y[:, 1:]
+        )
+        candidate = square <= (distance + CONTACT_TOL_M + _SLACK_M + radius) ** 2
 
         def gap_of(q, x, y, vx, vy):
-            rx, ry = x - point[q, 0], y - point[q, 1]
+            rx, ry = x - np.take(px, q), y - np.take(py, q)
             length = np.hypot(rx, ry)
             now = _Plane(
                 length - distance, (rx * vx + ry * vy) / length, -rx / length, -ry / length
@@ -465,7 +495,7 @@ class Sweep:
             return [now, _ahead(rx, ry, vx, vy, length, distance)]
 
         def straight_of(q, x, y, ux, uy):
-            rx, ry = x - point[q, 0], y - point[q, 1]
+            rx, ry = x - np.take(px, q), y - np.take(py, q)
             return _straight_meeting(rx, ry, ux, uy, distance)
 
         return _single_search(self, i, pc, candidate, (gap_of, straight_of), "contact search")
@@ -669,14 +699,15 @@ def _single_search(
     act = np.flatnonzero(following[:, 0] < m)
     if not act.size:
         return found
-    grid = pieces.speeds[rows[act]]
-    start = following[act, 0]
-    u = grid[np.arange(act.size), start]
-    launch = sweep.launch.take(rows[act])
+    # Gathers of single rows and cells (np.take, np.compress: the fast paths).
+    cells = np.take(rows, act) * (m + 1) + np.take(following[:, 0], act)
+    grid = np.take(pieces.speeds, np.take(rows, act), axis=0)
+    u = np.take(pieces.speeds, cells)
+    launch = sweep.launch.take(np.take(rows, act))
     # The bound at the start speed holds for the rest of each glide.
     ever = glide._acceleration_bound(u)
     # The first states are the pieces' own.
-    state = tuple(a[rows[act], start] for a in (pieces.x, pieces.y, pieces.vx, pieces.vy))
+    state = tuple(np.take(a, cells) for a in (pieces.x, pieces.y, pieces.vx, pieces.vy))
     for _ in range(MAX_ADVANCEMENT_STEPS):
         if not act.size:
             return found
@@ -696,12 +727,13 @@ def _single_search(
             _straight_search(glide, launch, act, where, u, (x, y, ux, uy), straight_of, found)
             closing = closing | straight
         step = np.zeros(u.shape)
+        terms = glide._approach_terms(u, launch.sign)
         for k, plane in enumerate(planes):
             # Over a short turn the friction works against an approach: the directed bound.
             side = launch.sign * (plane.dx * uy - plane.dy * ux)
             estimate = _closing_time(plane.gap, plane.slope)
             directed, cap = glide._approach_bound(
-                u, plane.dx * ux + plane.dy * uy, side, launch.sign, estimate
+                u, plane.dx * ux + plane.dy * uy, side, launch.sign, estimate, terms
             )
             more = _step(plane.gap, plane.slope, [(ever, always), (directed, cap)])
             # A further bound proves only the stretch to its own first root (nothing if it is
@@ -712,13 +744,14 @@ def _single_search(
         # The true speed after the step is at most u - f(u) h (f grows as the stone slows), so
         # this speed is reached no later than the safe time.
         u_next = u - glide._deceleration(u) * step
-        g = grid
-        piece = np.count_nonzero(g[:, 1:] >= u_next[:, None], axis=1)
-        jump = following[act, piece]
+        piece = np.count_nonzero(grid[:, 1:] >= u_next[:, None], axis=1)
+        jump = np.take(following, act * (m + 1) + piece)
         keep = ~closing & (jump < m)
         # A piece with no candidate is skipped to the start of the next one that has.
-        u_next = np.where(jump == piece, u_next, g[np.arange(act.size), np.minimum(jump, m)])
-        act, u, ever, grid = act[keep], u_next[keep], ever[keep], grid[keep]
+        skip = np.take(grid, np.arange(act.size) * (m + 1) + np.minimum(jump, m))
+        u_next = np.where(jump == piece, u_next, skip)
+        act, u, ever = (np.compress(keep, a) for a in (act, u_next, ever))
+        grid = np.compress(keep, grid, axis=0)
         launch = launch.take(keep)
     raise ResourceLimitExceeded(
         what,

@@ -891,7 +891,13 @@ class FreeGlide:
         return np.hypot(laws.g * (laws.a / laws.b + laws.c), laws.k * speed ** (1.0 - laws.p))
 
     def _approach_bound(
-        self, speed: NDArray, cosine: NDArray, side: NDArray, sign: NDArray, closing: NDArray
+        self,
+        speed: NDArray,
+        cosine: NDArray,
+        side: NDArray,
+        sign: NDArray,
+        closing: NDArray,
+        terms: _ApproachTerms | None = None,
     ) -> tuple[NDArray, NDArray]:
         """For glides now at ``speed`` [m/s] (> 0) with spin signs ``sign`` whose heading
         ``u_hat`` makes the angle ``theta`` with a fixed unit direction ``d`` (``cosine`` =
@@ -911,14 +917,13 @@ class FreeGlide:
         least cosine over [beta, beta + turn] (an end's, or -1 across pi) times the smallest
         friction if it is positive, the largest if not, and the curl term at least ``c``
         times the least sine there (an end's, or -1 across -pi/2) when that is negative.
-        Without spin nothing turns: the bound is the friction's alone.
+        Without spin nothing turns: the bound is the friction's alone. ``terms`` are
+        :meth:`_approach_terms` of ``speed`` and ``sign`` when a caller has them already.
         """
-        laws = self._t.laws
-        low = 0.5 * speed
-        least, most = laws.decel(speed), laws.decel(low)
-        power = speed**-laws.p
+        least, most, yaw, curl_most, slowing = (
+            self._approach_terms(speed, sign) if terms is None else terms
+        )
         spins = sign != 0.0
-        yaw = np.maximum((laws.k * 2.0**laws.p) * power, 1e-300)
         turn = np.where(spins, np.clip(1.5 * yaw * closing, 1e-4, 0.5), 0.0)
         beta = np.arctan2(side, cosine)
         end = beta + turn
@@ -926,10 +931,20 @@ class FreeGlide:
         half = -0.5 * np.pi
         sin_low = np.where((beta <= half) & (end >= half), -1.0, np.minimum(side, np.sin(end)))
         along = np.where(cos_low >= 0.0, least, most) * cos_low
-        curl = np.where(spins, laws.k * speed * power, 0.0) * np.minimum(sin_low, 0.0)
-        longest = (speed - low) / most
-        longest = np.where(spins, np.minimum(turn / yaw, longest), longest)
+        curl = curl_most * np.minimum(sin_low, 0.0)
+        longest = np.where(spins, np.minimum(turn / yaw, slowing), slowing)
         return -(along + curl), longest
+
+    def _approach_terms(self, speed: NDArray, sign: NDArray) -> _ApproachTerms:
+        """The parts of :meth:`_approach_bound` that depend on the speed and the spin sign
+        alone (shared by the bounds of one glide along several directions)."""
+        laws = self._t.laws
+        low = 0.5 * speed
+        least, most = laws.decel(speed), laws.decel(low)
+        power = speed**-laws.p
+        yaw = np.maximum((laws.k * 2.0**laws.p) * power, 1e-300)
+        curl_most = np.where(sign != 0.0, laws.k * speed * power, 0.0)
+        return _ApproachTerms(least, most, yaw, curl_most, (speed - low) / most)
 
     def _speed_at_distance(self, path: NDArray) -> NDArray:
         """The speed [m/s] whose distance to rest is ``path`` [m], unchecked."""
@@ -947,6 +962,19 @@ class FreeGlide:
     def _intervals(self) -> int:
         """The tables' number of intervals (their resolution)."""
         return self._t.intervals
+
+
+class _ApproachTerms(NamedTuple):
+    """The speed's parts of :meth:`FreeGlide._approach_bound`: the friction at the speed and
+    at half of it [m/s^2], the largest yaw rate [rad/s], the largest curl acceleration
+    [m/s^2] (0 without spin) and the time [s] to lose half the speed at the largest
+    friction."""
+
+    least: NDArray
+    most: NDArray
+    yaw: NDArray
+    curl_most: NDArray
+    slowing: NDArray
 
 
 class _Launch(NamedTuple):
@@ -989,8 +1017,11 @@ class _Launch(NamedTuple):
     stop_sin: NDArray
 
     def take(self, rows: NDArray) -> _Launch:
-        """The glides ``rows`` (an index or boolean array)."""
-        return _Launch(*(a[rows] for a in self))
+        """The glides ``rows`` (an index or boolean array; gathered by np.compress or
+        np.take, the fast paths)."""
+        if rows.dtype == bool:
+            return _Launch(*(np.compress(rows, a) for a in self))
+        return _Launch(*(np.take(a, rows) for a in self))
 
 
 def _flat(arr: NDArray, shape: tuple[int, ...]) -> NDArray:
