@@ -5,8 +5,9 @@ The result carries Drake's verdict (:class:`sim.drake.validate.Verdict`): ``"pas
 with the planner's meta and velocities, the verdict includes ``wheel_load``: each wheel's normal
 load in Drake during the push against the planner's (:func:`planning._file_check.
 planned_wheel_loads`), as a fraction of the mean wheel load; for other files the report says
-why the loads were not compared (``wheel_loads_not_compared``). The report also names the plan
-file's format version, spin and ice. Exit status:
+why the loads were not compared (``wheel_loads_not_compared``). The free stones glide on the plan
+file's ice, in Drake and in the model, and the model from the planned release starts with the
+file's spin; the report names the file's format version, spin and ice. Exit status:
 0 for a pass, :data:`EXIT_FAIL` (3) for a failed verdict, 2 for bad input (the CLI's rule for
 curlbot's errors).
 """
@@ -138,13 +139,15 @@ def validate_and_write(
     progress(
         "validate",
         f"executing the {plan.trajectory.duration_s:.1f} s plan in Drake among "
-        f"{len(stones)} stone(s), then the glide to rest",
+        f"{len(stones)} stone(s), then the glide to rest on the {plan.ice!r} ice",
     )
     report = validate(
         plan.trajectory,
         stones,
         meshes=html is not None,
         planned_wheel_loads=loads,
+        ice=plan.ice,
+        spin=plan.spin_rad_s,
         **parameters,
     )
     progress("validate", f"simulated {report.sim_time_s:.1f} s in {report.wall_time_s:.1f} s")
@@ -186,7 +189,9 @@ def format_text(result: dict) -> str:
     lines += [
         f"release: speed error {100.0 * release['speed_rel_error']:+.4f} %, "
         f"heading error {release['heading_error_rad']:+.2e} rad, "
-        f"position error {release['position_error_m']:.2e} m",
+        f"position error {release['position_error_m']:.2e} m, "
+        f"spin {release['drake']['spin']:+.3g} rad/s (planned {release['planned']['spin']:+.3g})",
+        f"ice: {result['ice']}",
         f"rest (Drake):                 {_xy(result['final_drake'])}",
         f"rest (model, Drake release):  {_xy(result['final_analytic'])}",
         f"rest (model, planned release): {_xy(result['final_planned'])}",

@@ -63,6 +63,7 @@ from sim.drake.control import DEFAULT_CONTROL, BaseController, ControlParams, ba
 from sim.drake.glide import StoneScene
 from sim.drake.robot import GRIP_HAND_FRAME, RobotScene, build_robot_scene
 from sim.drake.scene import DEFAULT_CONTACT, ContactParams, release_stone_geometry
+from sim.ice.params import IceModel, PaperIce
 from sim.params import GRAVITY, PAPER_SHEET, PAPER_STONE, Sheet, Stone
 
 __all__ = [
@@ -86,6 +87,7 @@ MAX_STEPS = 200_000
 and the ``max_brake_s`` reserve). Computing the references peaks at ~650 bytes per step (170
 kept), so this bounds them to ~130 MB; it allows a 6 s plan at a 55 us step, or the longest plan
 at 0.6 ms."""
+_PAPER_ICE = PaperIce()
 PHASES = ("push", "braking", "stopped")
 """The phases of a throw: to the release, the base's reference still moving, at rest."""
 
@@ -354,6 +356,17 @@ def _stone_states(scene: RobotScene, ctx) -> tuple[np.ndarray, np.ndarray]:
     q = [scene.plant.GetPositions(ctx, i) for i in instances]
     v = [scene.plant.GetVelocities(ctx, i) for i in instances]
     return np.array(q), np.array(v)
+
+
+def _stones_scene(scene: RobotScene, ctx, t0: float, world: tuple) -> StoneScene:
+    """The stones' scene of the robot scene's stones at ``t0``, the held stone parked; ``world``
+    is (sheet, stone, contact, ice)."""
+    sheet, stone, contact, ice = world
+    stones = StoneScene(
+        *_stone_states(scene, ctx), t_start_s=t0, sheet=sheet, stone=stone, contact=contact, ice=ice
+    )
+    stones.park(0)
+    return stones
 
 
 class _Coupled:
@@ -680,6 +693,7 @@ def execute(
     meshes: bool = False,
     log_period_s: float = 1.0 / 30.0,
     handoff_s: float | None = None,
+    ice: IceModel = _PAPER_ICE,
 ) -> ExecutionResult:
     """Run ``trajectory`` in the robot scene with resting stones at ``layout_xy``.
 
@@ -697,6 +711,9 @@ def execute(
         log_period_s: Period [s] of the logged positions (for replays).
         handoff_s: Time [s] (the trajectory's clock, after the release) at which the robot
             scene ends; default: once the base has stopped.
+        ice: The ice of the stones' scene (:class:`sim.drake.glide.StoneScene`), where every
+            stone not in the hand glides; the held stone slides with the stone's friction on
+            the ice until the release, as the planner assumes.
 
     Raises:
         InvalidParameter: The trajectory has no velocities, not six arm joints, a release at
@@ -731,10 +748,7 @@ def execute(
     brake = control.brake_fraction * spec.traction_limit_n / (base.mass - stone.mass_kg)
     plan = _schedule(trajectory, contact, control, brake, handoff_s)
     ref = base_reference(trajectory, t0 + plan.tau, brake)
-    stones = StoneScene(
-        *_stone_states(scene, ctx), t_start_s=t0, sheet=sheet, stone=stone, contact=contact
-    )
-    stones.park(0)
+    stones = _stones_scene(scene, ctx, t0, (sheet, stone, contact, ice))
     coupled = _Coupled(scene, root, stones, spec, contact)
     release, k, log_t, log_q = _run(
         simulator, scene, ctx, coupled, base, plan, ref, t0, log_period_s

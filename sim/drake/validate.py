@@ -46,8 +46,11 @@ from sim.drake.execute import (
 )
 from sim.drake.glide import GlideResult
 from sim.drake.scene import DEFAULT_CONTACT, ContactParams
+from sim.ice import get_ice
+from sim.ice.params import IceModel, PaperIce
 from sim.multistone import SimulationResult, simulate
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
+from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone, real
+from sim.throw import MAX_SPIN_RAD_S
 
 __all__ = [
     "Check",
@@ -299,6 +302,9 @@ class ValidationReport:
         layout_xy: (M, 2) the resting stones it was validated among [m].
         wheel_loads: Drake's wheel loads during the push against the planned ones (None if the
             planned loads were not given).
+        ice: The ice the free stones glided on (Drake's stones' scene and the model).
+        spin_planned_rad_s: The planned release spin [rad/s] (``release_drake.yaw_rate_rad_s``
+            is Drake's).
     """
 
     release_planned: ReleaseState
@@ -332,6 +338,8 @@ class ValidationReport:
     stone: Stone = field(default=PAPER_STONE, repr=False)
     layout_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
     wheel_loads: WheelLoadGap | None = field(default=None, repr=False)
+    ice: IceModel = field(default=PaperIce(), repr=False)
+    spin_planned_rad_s: float = 0.0
 
     @property
     def rest_gaps_m(self) -> np.ndarray:
@@ -369,14 +377,23 @@ class ValidationReport:
                 "speed_rel_error": self.speed_rel_error,
                 "heading_error_rad": self.heading_error_rad,
                 "position_error_m": self.release_position_error_m,
-                "drake": {"x": d.x_m, "y": d.y_m, "speed": d.speed_m_s, "heading": d.heading_rad},
+                "drake": {
+                    "x": d.x_m,
+                    "y": d.y_m,
+                    "speed": d.speed_m_s,
+                    "heading": d.heading_rad,
+                    "spin": d.yaw_rate_rad_s,
+                },
                 "planned": {
                     "x": self.release_planned.x_m,
                     "y": self.release_planned.y_m,
                     "speed": self.release_planned.speed_m_s,
                     "heading": self.release_planned.heading_rad,
+                    "spin": self.spin_planned_rad_s,
                 },
+                "spin_error_rad_s": d.yaw_rate_rad_s - self.spin_planned_rad_s,
             },
+            "ice": self.ice.name,
             "final_drake": self.final_drake.tolist(),
             "in_play_drake": self.in_play_drake.tolist(),
             "final_analytic": self.final_analytic.tolist(),
@@ -410,15 +427,25 @@ class ValidationReport:
 
 
 def analytic_finals(
-    release_xy, release_velocity, layout_xy, sheet: Sheet = PAPER_SHEET, stone: Stone = PAPER_STONE
+    release_xy,
+    release_velocity,
+    layout_xy,
+    sheet: Sheet = PAPER_SHEET,
+    stone: Stone = PAPER_STONE,
+    *,
+    spin: float = 0.0,
+    ice: IceModel | str = "paper",
 ) -> SimulationResult:
     """The exact analytic model from a release at ``release_xy`` [m] with ``release_velocity``
-    [m/s] among resting stones at ``layout_xy`` (M, 2) [m]; the thrown stone is index 0."""
+    [m/s] and ``spin`` [rad/s] among resting stones at ``layout_xy`` (M, 2) [m] on ``ice``; the
+    thrown stone is index 0."""
     layout = as_points("layout_xy", layout_xy)
     positions = np.vstack([np.reshape(np.asarray(release_xy, dtype=float), (1, 2)), layout])
     velocities = np.zeros_like(positions)
     velocities[0] = release_velocity
-    return simulate(positions, velocities, sheet, stone)
+    spins = np.zeros(positions.shape[0])
+    spins[0] = spin
+    return simulate(positions, velocities, sheet, stone, spins=spins, ice=ice)
 
 
 def _gaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -560,6 +587,8 @@ def validate(
     bounds: VerdictBounds = DEFAULT_BOUNDS,
     handoff_s: float | None = None,
     planned_wheel_loads: Callable[[np.ndarray], np.ndarray] | None = None,
+    ice: IceModel | str = "paper",
+    spin: float = 0.0,
 ) -> ValidationReport:
     """Execute ``trajectory`` in Drake among resting ``stones``, compare with the models, judge.
 
@@ -577,19 +606,30 @@ def validate(
         planned_wheel_loads: The planner's normal load on each wheel during the push: times
             (K,) [s] to loads (K, 4) [N] in ``WHEEL_NAMES`` order; if given, each wheel's load
             in Drake is compared with it (:class:`WheelLoadGap`, the ``wheel_load`` check).
+        ice: The ice the free stones glide on, a model or its name (:func:`sim.ice.get_ice`),
+            in Drake's stones' scene and in the analytic model.
+        spin: The planned release spin [rad/s] (the analytic model from the planned release
+            starts with it; the one from Drake's release with Drake's spin).
 
     Raises:
         InvalidParameter: see :func:`sim.drake.execute.execute`; OverlappingStones or
-            InvalidParameter for a bad layout (checked by the analytic model first).
+            InvalidParameter for a bad layout (checked by the analytic model first); an
+            unknown ice or a spin beyond ``sim.throw.MAX_SPIN_RAD_S``.
         SimulationFailed: see :func:`sim.drake.glide.glide`.
     """
     wall = time.perf_counter()
     layout = as_points("stones", stones)
+    ice_model = get_ice(ice) if isinstance(ice, str) else ice
+    spin = real("spin", spin)
+    if abs(spin) > MAX_SPIN_RAD_S:
+        raise InvalidParameter("spin", spin, f"|spin| <= {MAX_SPIN_RAD_S:g} rad/s")
     planned = trajectory.release
     u_plan = planned.speed_m_s * np.array(
         [math.cos(planned.heading_rad), math.sin(planned.heading_rad)]
     )
-    model_plan = analytic_finals((planned.x_m, planned.y_m), u_plan, layout, sheet, stone)
+    model_plan = analytic_finals(
+        (planned.x_m, planned.y_m), u_plan, layout, sheet, stone, spin=spin, ice=ice_model
+    )
     run = execute(
         trajectory,
         layout,
@@ -600,6 +640,7 @@ def validate(
         control=control,
         meshes=meshes,
         handoff_s=handoff_s,
+        ice=ice_model,
     )
     loads = (
         None
@@ -608,7 +649,49 @@ def validate(
     )
     rest = run.stones.run_to_rest()
     rel = run.release
-    model = analytic_finals((rel.x_m, rel.y_m), rel.velocity, layout, sheet, stone)
+    model = analytic_finals(
+        (rel.x_m, rel.y_m),
+        rel.velocity,
+        layout,
+        sheet,
+        stone,
+        spin=rel.yaw_rate_rad_s,
+        ice=ice_model,
+    )
+    return _report(
+        trajectory,
+        run,
+        rest,
+        (model, model_plan),
+        judge(planned, run, rest, model, bounds, loads),
+        wall_start=wall,
+        parameters=(spec, sheet, stone),
+        layout=layout,
+        loads=loads,
+        ice=ice_model,
+        spin=spin,
+    )
+
+
+def _report(
+    trajectory: Trajectory,
+    run: ExecutionResult,
+    rest: GlideResult,
+    models: tuple[SimulationResult, SimulationResult],
+    verdict: Verdict,
+    *,
+    wall_start: float,
+    parameters: tuple[RobotSpec, Sheet, Stone],
+    layout: np.ndarray,
+    loads: WheelLoadGap | None,
+    ice: IceModel,
+    spin: float,
+) -> ValidationReport:
+    """The report of :func:`validate`: the models from Drake's and the planned release, the
+    run, the stones' rest, the verdict and what it was validated with."""
+    planned, rel = trajectory.release, run.release
+    model, model_plan = models
+    spec, sheet, stone = parameters
     gaps, planned_gaps = (
         _gaps(rest.final_xy, model.final_xy),
         _gaps(rest.final_xy, model_plan.final_xy),
@@ -636,8 +719,8 @@ def validate(
         final_min_gap_m=rest.final_min_gap_m,
         max_tilt_rad=rest.max_tilt_rad,
         sim_time_s=rest.rest_time_s - float(trajectory.t[0]),
-        wall_time_s=time.perf_counter() - wall,
-        verdict=judge(planned, run, rest, model, bounds, loads),
+        wall_time_s=time.perf_counter() - wall_start,
+        verdict=verdict,
         execution=run,
         glide=rest,
         spec=spec,
@@ -645,4 +728,6 @@ def validate(
         stone=stone,
         layout_xy=layout,
         wheel_loads=loads,
+        ice=ice,
+        spin_planned_rad_s=spin,
     )
