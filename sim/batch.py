@@ -49,7 +49,7 @@ from sim.cluster_impact import (
 from sim.dynamics import SpinCarried, SpinDynamics, StoneDynamics, StraightLineDynamics
 from sim.ice.dynamics import Sweep
 from sim.ice.impact import pair_impact
-from sim.ice.params import IceModel
+from sim.ice.params import CurlingIce, IceModel
 from sim.params import (
     MAX_SPEED_M_S,
     PAPER_SHEET,
@@ -78,6 +78,9 @@ __all__ = [
     "batch_dynamics",
     "BATCH_MEMORY_LIMIT_MB",
     "short_of_hog",
+    "check_contact_grid",
+    "stepped_offset_m",
+    "MAX_CONTACT_GRID_S",
 ]
 
 OVERLAP_TOL_M = 1e-9
@@ -151,19 +154,21 @@ def run_lanes(
     record: list[LaneStep] | None = None,
     cluster_memory_mb: float = CLUSTER_WORKING_MB,
     spin: NDArray | None = None,
+    contact_grid_s: float | None = None,
 ) -> BatchResult:
     """Run N lanes of K stones, ``position``/``velocity`` (N, K, 2) [m], [m/s], to rest.
 
     ``spin`` (N, K) [rad/s] (default 0) is carried through the glides of a
     :class:`sim.dynamics.SpinDynamics` (a plain :class:`StoneDynamics` ignores it) and through
-    impacts with friction (``stone.contact_friction``); a stone at rest stops turning.
-    Inputs must already be valid (:func:`check_stones`). With ``record`` (for N = 1) every step
-    of lane 0 is appended to it. Raises :class:`EventLimitExceeded` once a lane needs more than
+    impacts with friction (``stone.contact_friction``); a stone at rest stops turning. Inputs
+    must already be valid (:func:`check_stones`). With ``record`` (for N = 1) every step of lane
+    0 is appended to it. Raises :class:`EventLimitExceeded` once a lane needs more than
     ``max_events`` events (its steps plus the work units of its cluster impacts). Cluster
-    impacts are solved within ``cluster_memory_mb`` of working memory.
+    impacts are solved within ``cluster_memory_mb`` of working memory. ``contact_grid_s``: see
+    :func:`simulate_batch` (each lane's clock starts at 0 with the given state).
     """
-    max_events = check_max_events(max_events)
     dyn = as_spin_dynamics(dynamics)
+    max_events, grid = check_max_events(max_events), _contact_grid(contact_grid_s, dyn, velocity)
     n, k = position.shape[:2]
     final_xy = np.array(position, dtype=float)
     in_play = np.ones((n, k), dtype=bool)
@@ -224,8 +229,8 @@ def run_lanes(
         struck = np.flatnonzero(t_hit <= dt)
         strikes = _impacts(
             p, v, w, live, c, work, struck, first[pair[struck]], second[pair[struck]], stone,
-            lanes=lanes, clock=t, max_events=max_events, steps=steps,
-            memory_mb=cluster_memory_mb, keep_lane0=record is not None,
+            lanes=lanes, clock=t, max_events=max_events, steps=steps, memory_mb=cluster_memory_mb,
+            keep_lane0=record is not None, grid=grid,
         )  # fmt: skip
         gone = leave <= dt[:, None]
         v[gone] = 0.0
@@ -502,6 +507,7 @@ def _impacts(
     steps: int,
     memory_mb: float,
     keep_lane0: bool,
+    grid: _ContactGrid | None = None,
 ) -> _Strikes:
     """Resolve the impacts of the ``struck`` lanes (S,), whose pairs (``hit_i``, ``hit_j``)
     touch, in place: the velocities ``v`` (N, K, 2) [m/s], spins ``w`` (N, K) [rad/s], the
@@ -509,10 +515,12 @@ def _impacts(
     lanes of K stones.
 
     An isolated pair takes the closed-form binary impact (with ``stone.contact_friction``, the
-    impact of two spinning stones, :func:`sim.ice.impact.pair_impact`); a pair with a third
-    live stone within reach (:func:`_crowded`) is a cluster impact (:func:`_cluster_impacts`,
-    which the keyword arguments bound and report on; its stones' spins are kept). Returns the
-    struck pairs (:class:`_Strikes`).
+    impact of two spinning stones, :func:`sim.ice.impact.pair_impact`) along the line of centres
+    now, or with ``grid`` along a stepped simulator's normal (:func:`_grid_normals`, which
+    follows each stone's launch velocity in ``grid.launch``); a pair with a third live stone
+    within reach (:func:`_crowded`) is a cluster impact (:func:`_cluster_impacts`, which the
+    keyword arguments bound and report on; its stones' spins are kept; ``grid`` does not change
+    it). Returns the struck pairs (:class:`_Strikes`).
     """
     moved = np.zeros(live.shape, dtype=bool)
     if not struck.size:
@@ -524,6 +532,10 @@ def _impacts(
     group = _crowded(p, v, live, struck, hit_i, hit_j, stone)
     binary = ~group & (speed > 0.0)
     lane, bi, bj = struck[binary], hit_i[binary], hit_j[binary]
+    if grid is not None and lane.size:
+        normal[binary], speed[binary] = _grid_normals(
+            p, v, w, clock, (lanes[lane], lane, bi, bj), normal[binary], stone, grid
+        )
     if stone.contact_friction > 0.0:
         v[lane, bi], w[lane, bi], v[lane, bj], w[lane, bj], _, _ = pair_impact(
             v[lane, bi], w[lane, bi], v[lane, bj], w[lane, bj], normal[binary],
@@ -542,7 +554,135 @@ def _impacts(
             lanes=lanes, clock=clock, max_events=max_events, steps=steps, memory_mb=memory_mb,
             keep_lane0=keep_lane0,
         )  # fmt: skip
+    if grid is not None:
+        grid.launch[lanes[lane], bi] = grid.launch[lanes[lane], bj] = np.nan
+        if np.any(moved):
+            grid.launch[lanes] = np.where(moved[..., None], np.nan, grid.launch[lanes])
     return _Strikes(struck, hit_i, hit_j, normal, speed, moved, cluster)
+
+
+class _ContactGrid(NamedTuple):
+    """What the isolated impacts of :func:`run_lanes` need to take a stepped simulator's normal
+    (``contact_grid_s``, :func:`simulate_batch`).
+
+    Attributes:
+        step: The simulator's step [s]; its steps are at the multiples of it on the lanes'
+            clocks.
+        dynamics: The lanes' dynamics, for the stones' states at a step time.
+        ice: The ice of the FCV1 family the glides follow, or None (a constant deceleration).
+        launch: (N, K, 2) each stone's velocity [m/s] at the start, by the lanes' first
+            index; NaN once the stone has been in an impact (written by :func:`_impacts`).
+    """
+
+    step: float
+    dynamics: SpinDynamics
+    ice: CurlingIce | None
+    launch: NDArray
+
+
+def _contact_grid(
+    contact_grid_s: float | None, dynamics: SpinDynamics, velocity: NDArray
+) -> _ContactGrid | None:
+    """The :class:`_ContactGrid` of ``contact_grid_s`` (checked), ``dynamics`` and the initial
+    ``velocity`` (N, K, 2) [m/s] of :func:`run_lanes`, or None for None."""
+    step = check_contact_grid(contact_grid_s)
+    if step is None:
+        return None
+    ice = getattr(getattr(dynamics, "glide", None), "ice", None)
+    launch = np.array(velocity, dtype=float)
+    return _ContactGrid(step, dynamics, ice if isinstance(ice, CurlingIce) else None, launch)
+
+
+def stepped_offset_m(
+    step: float, launch: NDArray, velocity: NDArray, ice: CurlingIce | None
+) -> NDArray:
+    """Where a stone launched at ``launch`` (..., 2) [m/s] is (..., 2) [m] relative to its exact
+    glide, when that glide has reached ``velocity`` (..., 2) [m/s], in a simulator whose steps
+    of ``step`` [s] update the velocity first and then move the stone by the new one (Digital
+    Curling 3, :mod:`sim.ice.stepped`), to first order in the step.
+
+    The steps' positions ``sum dt v_m`` trail the exact path by the trapezoid's end correction
+    ``(v - v0) dt / 2`` (a vector: the curl's turn included), and Euler's speeds ``v_m`` gain on
+    the exact ones: where the deceleration is ``f(v)``, by ``(dt / 2) integral from |v| to |v0|
+    of ln(f(u) / f(|v0|)) du`` along the path, closed on FCV1's ``f = g (a / (v + b) + c)``
+    (``ice``; with ``ice`` None the deceleration is taken constant and there is no gain). From
+    2.402 m/s to rest on FCV1: 0.94 mm short, as Digital Curling's draw to the tee measures
+    against the exact glide (along the path within 0.04 mm, and sideways, at every step of the
+    check shot within 0.07 mm in all).
+    """
+    v0, v = np.asarray(launch, dtype=float), np.asarray(velocity, dtype=float)
+    offset = 0.5 * step * (v - v0)
+    if ice is None:
+        return offset
+    a, b, c = ice.friction_a_m_s, ice.friction_b_m_s, ice.friction_c
+    s0, s = np.hypot(v0[..., 0], v0[..., 1]), np.hypot(v[..., 0], v[..., 1])
+    gain = _log_integral(s0, a, b, c) - _log_integral(s, a, b, c)
+    gain -= (s0 - s) * (np.log(c * (s0 + b) + a) - np.log(s0 + b))
+    # Along the path: the heading now, or the launch's once the stone has stopped.
+    heading, size = np.where((s > 0.0)[..., None], v, v0), np.where(s > 0.0, s, s0)
+    along = np.divide(
+        heading, size[..., None], out=np.zeros_like(heading), where=size[..., None] > 0
+    )
+    return offset + (0.5 * step * gain)[..., None] * along
+
+
+def _log_integral(u: NDArray, a: float, b: float, c: float) -> NDArray:
+    """An antiderivative of ``ln((c (u + b) + a) / (u + b))`` (FCV1's ``ln(f / g)``) in ``u``."""
+    outer = c * (u + b) + a
+    first = (outer * np.log(outer) - outer) / c if c > 0.0 else u * np.log(a)
+    inner = u + b
+    return first - (inner * np.log(inner) - inner)
+
+
+def _grid_normals(
+    p: NDArray,
+    v: NDArray,
+    w: NDArray,
+    clock: NDArray,
+    pairs: tuple[NDArray, NDArray, NDArray, NDArray],
+    exact: NDArray,
+    stone: Stone,
+    grid: _ContactGrid,
+) -> tuple[NDArray, NDArray]:
+    """The normals (B, 2) and closing normal speeds (B,) [m/s] of B isolated pairs touching
+    now (``pairs``: their lanes' first indices, their rows and stones i, j) as a simulator
+    stepping by ``grid.step`` from clock 0 finds them: at the first step time
+    ``t_g = ceil(t / step) step`` at or after the lanes' ``clock`` t [s], along the line of
+    centres of the stones' stepped positions there. Those are the states of their free glides
+    from now at t_g (``dynamics.advance``; nothing is moved), each moved by its stepped glide's
+    offset (:func:`stepped_offset_m`) while it is on its first glide (``launch``; after an
+    impact the offset is not followed). The impact itself stays at t, from the velocities now
+    (a stepped simulator's are those after its step's friction: at most two steps of the glide
+    later).
+
+    A pair keeps its ``exact`` normal (the line of centres now) where the step's normal would
+    not do as an impact at t: where the pair does not close along it (a graze already past its
+    nearest point at t_g, which a stepped simulator finds separating, or not at all) or where
+    the impact along it would leave the touching pair closing along ``exact``.
+    """
+    first, lane, i, j = pairs
+    t = clock[lane]
+    ahead = np.maximum(np.ceil(t / grid.step) * grid.step - t, 0.0)
+    both = (lane[:, None], np.stack([i, j], axis=1))
+    dt = np.repeat(ahead[:, None], 2, axis=1)
+    q, u, _ = grid.dynamics.advance(p[both], v[both], w[both], dt)
+    launch = grid.launch[first[:, None], both[1]]
+    known = np.all(np.isfinite(launch), axis=-1)
+    offset = stepped_offset_m(grid.step, np.where(known[..., None], launch, 0.0), u, grid.ice)
+    q += np.where(known[..., None], offset, 0.0)
+    normal = q[:, 1] - q[:, 0]
+    normal /= np.hypot(normal[:, 0], normal[:, 1])[:, None]
+    closing = v[lane, i] - v[lane, j]
+    along = closing[:, 0] * normal[:, 0] + closing[:, 1] * normal[:, 1]
+    after_i, _, after_j, _, _, _ = pair_impact(
+        v[lane, i], w[lane, i], v[lane, j], w[lane, j], normal, stone.radius_m,
+        stone.restitution, stone.contact_friction,
+    )  # fmt: skip
+    still = after_i - after_j
+    parts = still[:, 0] * exact[:, 0] + still[:, 1] * exact[:, 1] <= 0.0
+    keep = (along > 0.0) & parts & np.all(np.isfinite(normal), axis=1)
+    exact_speed = closing[:, 0] * exact[:, 0] + closing[:, 1] * exact[:, 1]
+    return np.where(keep[:, None], normal, exact), np.where(keep, along, exact_speed)
 
 
 def _crowded(
@@ -869,6 +1009,32 @@ def check_memory_limit(memory_limit_mb: object) -> float:
     return limit
 
 
+MAX_CONTACT_GRID_S = 0.01
+"""Coarsest step [s] ``contact_grid_s`` accepts: ten of Digital Curling's 1 ms steps. A contact
+found one such step late has the stones overlapping by up to 4 cm at 4 m/s, well past what a
+stepped simulator of stones is built for."""
+
+
+def check_contact_grid(contact_grid_s: object) -> float | None:
+    """``contact_grid_s`` itself for None, else as a float if it is a real number in
+    (0, :data:`MAX_CONTACT_GRID_S`] [s]; ``InvalidParameter`` naming the value and the bound
+    (a bool, a string, NaN or inf included)."""
+    if contact_grid_s is None:
+        return None
+    real_number = isinstance(contact_grid_s, int | float | np.integer | np.floating)
+    if (
+        isinstance(contact_grid_s, bool | np.bool_)
+        or not real_number
+        or not 0.0 < float(contact_grid_s) <= MAX_CONTACT_GRID_S  # type: ignore[arg-type]
+    ):
+        raise InvalidParameter(
+            "contact_grid_s",
+            contact_grid_s,
+            f"None, or a step in (0, {MAX_CONTACT_GRID_S:g}] s (see sim.batch.MAX_CONTACT_GRID_S)",
+        )
+    return float(contact_grid_s)  # type: ignore[arg-type]
+
+
 def require_dynamics(dynamics: object, stone: Stone) -> StoneDynamics:
     """``dynamics``, or the straight-line glide of ``stone`` for None; ``InvalidParameter``
     unless it has the four methods the engine asks."""
@@ -1003,6 +1169,7 @@ def simulate_batch(
     dynamics: StoneDynamics | SpinDynamics | None = None,
     max_events: int = 5_000,
     memory_limit_mb: float = BATCH_MEMORY_LIMIT_MB,
+    contact_grid_s: float | None = None,
 ) -> BatchResult:
     """Simulate N throws, each against the same resting layout, exactly as :func:`simulate`.
 
@@ -1024,6 +1191,14 @@ def simulate_batch(
             its cluster impacts (:mod:`sim.cluster_impact`); :class:`EventLimitExceeded` beyond.
         memory_limit_mb: Bound on the memory the call holds at once [MB]
             (:data:`BATCH_MEMORY_LIMIT_MB`); the throws are run in chunks that keep to it.
+        contact_grid_s: None (default) for the exact impact: an isolated pair's normal is the
+            line of centres at the instant t_c the stones touch. A step [s] in
+            (0, :data:`MAX_CONTACT_GRID_S`] gives the normal a simulator stepping by it from the
+            release finds (Digital Curling 3: 1e-3): the line of centres at the first step time
+            ``t_g = ceil(t_c / step) step`` at or after t_c, where the stones' free glides
+            already overlap; the impact stays at t_c (kept exact where that normal would not
+            part the pair: a graze past its nearest point at t_g). A thin hit's outcome turns
+            on that normal. Cluster impacts (a third stone within reach) are unchanged.
 
     Returns:
         BatchResult with the thrown stone at index 0 and the layout stones after it in order;
@@ -1032,7 +1207,7 @@ def simulate_batch(
     Raises:
         InvalidParameter: Bad shapes or lengths, non-real values, NaN/inf, a speed or spin out
             of range, a stone out of play at the start; an unknown ice; both ``ice`` and
-            ``dynamics``.
+            ``dynamics``; a ``contact_grid_s`` that is neither None nor a step in range.
         OverlappingStones: Two layout stones, or a thrown stone and a layout stone, overlap (the
             error's note names the throw).
         ResourceLimitExceeded: The outputs alone would exceed ``memory_limit_mb`` (raised before
@@ -1043,6 +1218,7 @@ def simulate_batch(
     require_stone(stone)
     max_events = check_max_events(max_events)
     limit_mb = check_memory_limit(memory_limit_mb)
+    grid = check_contact_grid(contact_grid_s)
     model = batch_dynamics(dynamics, ice, stone)
     arrays, n = _throws(y0, speed, heading, sheet.throw_line_m if x0 is None else x0, spin)
     layout = as_points("layout_xy", layout_xy)
@@ -1059,8 +1235,9 @@ def simulate_batch(
     for s in range(0, n, chunk):
         y, u, h, x, w = _chunk_of(arrays, n, s, min(s + chunk, n))
         part = _simulate_chunk(
-            x, y, u, h, w, layout, sheet, stone, model, max_events, cluster_mb, first_index=s
-        )
+            x, y, u, h, w, layout, sheet, stone, model, max_events, cluster_mb, first_index=s,
+            contact_grid_s=grid,
+        )  # fmt: skip
         stop = s + len(y)
         final_xy[s:stop], in_play[s:stop] = part.final_xy, part.in_play
         collisions[s:stop], rest_time[s:stop] = part.collisions, part.rest_time_s
@@ -1156,13 +1333,15 @@ def _simulate_chunk(
     cluster_mb: float,
     *,
     first_index: int,
+    contact_grid_s: float | None = None,
 ) -> BatchResult:
     """Outcomes of L throws released at (``x``, ``y``) [m] with speed ``u`` [m/s], heading
     ``h`` [rad] and spin ``w`` [rad/s] (each (L,)) against the resting ``layout`` (M, 2) [m].
 
     A lone stone glides in closed form (:func:`_straight_glide` for the straight-line model,
     else :func:`_free_glide`, one step of the engine); with a layout the event engine runs, its
-    cluster impacts within ``cluster_mb`` [MB]. :class:`EventLimitExceeded` names the throw
+    cluster impacts within ``cluster_mb`` [MB], its isolated impacts' normals on
+    ``contact_grid_s`` (:func:`simulate_batch`). :class:`EventLimitExceeded` names the throw
     counting from ``first_index``, the chunk's first throw.
     """
     k = len(layout) + 1
@@ -1190,7 +1369,7 @@ def _simulate_chunk(
     try:
         return run_lanes(
             position, velocity, sheet, stone, dynamics, max_events,
-            cluster_memory_mb=cluster_mb, spin=spin,
+            cluster_memory_mb=cluster_mb, spin=spin, contact_grid_s=contact_grid_s,
         )  # fmt: skip
     except EventLimitExceeded as error:
         raise EventLimitExceeded(error.limit, error.time_s, error.lane + first_index) from None

@@ -356,3 +356,52 @@ def test_a_touch_closing_at_a_rounding_rate_is_not_a_contact():
     zero = np.zeros(2)
     found = dynamics.contact_time(p_i, v_i, zero, p_j, np.zeros((2, 2)), zero, 2 * r)
     assert np.isinf(found[0]) and found[1] == 0.0
+
+
+# --- a stepped simulator's contact normal (contact_grid_s) ------------------------------------
+
+
+def _fcv1_hits():
+    """The 60 curled shots into 6 stones of the FCV1 case (seed 3): draws, hits and chains."""
+    rng = np.random.default_rng(3)
+    sheet, stone, ice, x0 = WCF_CASE[:4]
+    layout = scatter(rng, 6, WCF_CASE[5], WCF_CASE[6], 2 * stone.radius_m + 1e-3)
+    y0, speed, heading, spin = shots(rng, 60, WCF_CASE)
+    return (y0, speed, heading, layout, sheet, stone, x0), {"spin": spin, "ice": ice}
+
+
+def test_no_contact_grid_is_the_exact_engine_bit_for_bit():
+    """``contact_grid_s=None`` is the default's result bit for bit; a grid changes only the
+    throws with an impact (it acts at impacts and nowhere else)."""
+    args, kwargs = _fcv1_hits()
+    exact = simulate_batch(*args, **kwargs)
+    again = simulate_batch(*args, **kwargs, contact_grid_s=None)
+    for a, b in zip(exact, again, strict=True):
+        np.testing.assert_array_equal(a, b)
+    grid = simulate_batch(*args, **kwargs, contact_grid_s=1e-3)
+    free = exact.collisions == 0
+    assert 10 < free.sum() < 50
+    np.testing.assert_array_equal(grid.final_xy[free], exact.final_xy[free])
+    np.testing.assert_array_equal(grid.collisions[free], 0)
+    assert not np.array_equal(grid.final_xy[~free], exact.final_xy[~free])
+
+
+def test_a_fine_contact_grid_tends_to_the_exact_normal():
+    """The step's normal is taken up to one step of closing late: as the step shrinks it tends
+    to the exact one (first order; measured largest rest gaps on these shots 0.26 m at 1 ms,
+    5.7 mm at 0.1 ms, 18 um at 0.1 us)."""
+    args, kwargs = _fcv1_hits()
+    exact = simulate_batch(*args, **kwargs)
+    gaps = []
+    for step in (1e-4, 1e-7):
+        grid = simulate_batch(*args, **kwargs, contact_grid_s=step)
+        np.testing.assert_array_equal(grid.collisions, exact.collisions)
+        gaps.append(np.max(np.hypot(*(grid.final_xy - exact.final_xy).transpose(2, 0, 1))))
+    assert gaps[1] < 1e-4 and gaps[1] < gaps[0] / 50
+
+
+@pytest.mark.parametrize("value", [0.0, -1e-3, 0.0101, np.nan, np.inf, "1ms", True, [1e-3]])
+def test_bad_contact_grids_are_refused_by_name_and_bound(value):
+    with pytest.raises(InvalidParameter, match=r"contact_grid_s .* \(0, 0\.01\] s") as info:
+        simulate_batch(0.0, 1.0, 0.0, contact_grid_s=value)
+    assert info.value.name == "contact_grid_s"
