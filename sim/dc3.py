@@ -49,7 +49,13 @@ the sheet frame S (:func:`to_sheet`, :func:`velocity_to_sheet`) on :func:`engine
 curled free glides of FCV1 ice from its tables (:func:`sim.ice.dynamics_for`), contacts found
 by root finding at the instant two stones touch, an isolated pair's impact by
 :func:`sim.ice.impact.pair_impact` with :data:`DC3_STONE`'s friction 0.2 and restitution 1 (the
-impulse Box2D's solver converges to). Where the engine's rules differ from DC3's, DC3's apply:
+impulse Box2D's solver converges to). The impact's normal is by default DC3's
+(``contact_grid_s=DC3_STEP_S``, see :func:`sim.batch.simulate_batch`): the line of centres where
+DC3's stepped stones are at the start of its first 1 ms step at or after the touch, which is
+where Box2D finds the contact (the stones' exact glides there, each moved by what DC3's steps
+put it off its exact glide, :func:`sim.batch.stepped_offset_m`); with ``contact_grid_s=None``
+it is the exact normal at touching, the limit of DC3's model as its step shrinks. Where the
+engine's rules differ from DC3's, DC3's apply:
 
 * *Side lines and back line.* The same lines, but the engine takes a stone out at the instant
   its edge touches a side line or its near edge passes the back line; DC3 at the start of the
@@ -73,10 +79,17 @@ DC3's single precision (the rounding of ``y += dt v`` near ``y = -21 m``: up to 
 millimetres over a glide), and above all its contacts: Box2D finds a contact at the start of the
 step in which the stones already overlap, by up to the distance they close in 1 ms (4 mm at
 4 m/s), and takes the normal there. A thin hit's outcome turns on that normal (the struck stone's
-speed is the closing speed times the cosine of the normal's angle), so DC3's thin hits land up to
-decimetres from the exact ones, and converge on them as its step shrinks. A stone struck while it
-touches another is a cluster impact in the engine (:mod:`sim.cluster_impact`: simultaneous,
-frictionless), where Box2D solves the touching contacts one after another with friction.
+speed is the closing speed times the cosine of the normal's angle), so with the exact normal
+DC3's thin hits land up to decimetres from the fast mode's, and converge on them as its step
+shrinks. DC3's normal (the default) follows the step, so the fast mode then lands within a
+fraction of a millimetre of the stepped mode in double precision on a thin hit; against DC3 in
+single precision its rounding remains: it moves a stone by up to about a millimetre along its
+path by the time it reaches the house, which moves a thin hit's contact in the step as much as
+the step does. A stone's offset is followed until its first impact (after one, its contacts
+take the step's normal from its exact glide), and cluster impacts keep the exact normal. A
+stone struck while it touches another is a cluster impact in the engine
+(:mod:`sim.cluster_impact`: simultaneous, frictionless), where Box2D solves the touching
+contacts one after another with friction.
 """
 
 from __future__ import annotations
@@ -87,7 +100,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
-from sim.batch import simulate_batch
+from sim.batch import LaneStep, check_contact_grid, run_lanes, simulate_batch
 from sim.ice.dynamics import dynamics_for
 from sim.ice.params import FCV1_ICE
 from sim.ice.stepped import (
@@ -97,7 +110,8 @@ from sim.ice.stepped import (
     SteppedResult,
     simulate_stepped,
 )
-from sim.multistone import SimulationResult, simulate
+from sim.multistone import SimulationResult
+from sim.multistone import _events as recorded_events
 from sim.params import Sheet, Stone, real
 
 __all__ = [
@@ -122,6 +136,7 @@ __all__ = [
     "velocity_to_sheet",
     "velocity_from_sheet",
     "DEFAULT_MAX_EVENTS",
+    "DC3_STEP_S",
     "engine_sheet",
     "simulate_shots",
 ]
@@ -134,6 +149,9 @@ _HACK_SIM = 21.0315
 _BACK_BOARD_SIM = 22.8605
 _PI = 3.14159265359  # DC3's kPi
 _DT = 1e-3  # DC3's step [s]
+
+DC3_STEP_S = _DT
+"""DC3's step [s]: the fast mode's default ``contact_grid_s`` (the normal of its contacts)."""
 
 HACK_SIM_Y_M = _HACK_SIM
 """Distance [m] from the middle of the sheet to the hack (DC3's simulation frame)."""
@@ -392,6 +410,7 @@ def simulate_shots(
     track: int | None = None,
     thrown_index: int = 0,
     contacts: bool = False,
+    contact_grid_s: float | None = DC3_STEP_S,
 ) -> DC3Shots:
     """Take N shots, each against the same resting layout, as Digital Curling 3 takes them.
 
@@ -430,6 +449,10 @@ def simulate_shots(
             it. The results keep the thrown stone first.
         contacts: Whether to report the stone-stone contacts (:class:`DC3Contacts`). The fast
             mode then runs the shots one at a time (several times slower).
+        contact_grid_s: Fast mode: the step [s] whose contact normal an isolated pair's impact
+            takes (:func:`sim.batch.simulate_batch`): DC3's 1 ms by default (DC3's answers,
+            fast), None for the exact normal at touching (the limit of DC3's model as its step
+            shrinks).
 
     Returns:
         A :class:`DC3Shots`: positions (N, 1 + M, 2) [m] in the shot frame (NaN where out of
@@ -437,7 +460,8 @@ def simulate_shots(
 
     Raises:
         InvalidParameter: NaN or infinite input, a speed beyond 4 m/s, a layout stone off the
-            sheet, more than 15 layout stones, arrays of the wrong shape, an unknown mode.
+            sheet, more than 15 layout stones, arrays of the wrong shape, an unknown mode, a
+            ``contact_grid_s`` neither None nor in (0, 0.01] s.
         OverlappingStones: Two stones (the thrown stone at the hack included) overlap by more
             than 5 mm.
         EventLimitExceeded: A shot is not at rest after ``max_steps`` steps (stepped mode) or
@@ -449,10 +473,11 @@ def simulate_shots(
     order = _simulation_order(thrown_index, lay.shape[0])
     if not isinstance(contacts, bool | np.bool_):
         raise InvalidParameter("contacts", contacts, "True or False")
+    grid = check_contact_grid(contact_grid_s)
     if mode == "fast":
         events = _check_max_events(max_events)
         found = _track(track, a_vx.size)
-        return _fast_shots(a_vx, a_vy, a_ccw, lay, width, events, found, bool(contacts))
+        return _fast_shots(a_vx, a_vy, a_ccw, lay, width, (events, grid), found, bool(contacts))
     return _stepped_shots(
         a_vx, a_vy, a_ccw, lay, width, dtype, (max_steps, track, bool(contacts)), order
     )
@@ -715,17 +740,18 @@ def _fast_shots(
     a_ccw: NDArray,
     lay: NDArray,
     width: float,
-    max_events: int,
+    engine: tuple[int, float | None],
     track: int | None,
     contacts: bool,
 ) -> DC3Shots:
     """The fast mode of :func:`simulate_shots` on checked input: every shot at once through
     :func:`sim.batch.simulate_batch` on FCV1 ice (with ``contacts``, one at a time through
-    :func:`sim.multistone.simulate`, the same engine, which reports its impacts), then DC3's
-    rules at rest."""
+    :func:`_fast_run`, the same engine, which reports its impacts), then DC3's rules at rest
+    (``engine``: ``max_events`` and ``contact_grid_s``)."""
+    max_events, grid = engine
     setup = _fast_setup(a_vx, a_vy, a_ccw, lay, width)
     n, k = a_vx.size, 1 + lay.shape[0]
-    runs = [_fast_run(setup, q, max_events) for q in range(n)] if contacts else []
+    runs = [_fast_run(setup, q, engine) for q in range(n)] if contacts else []
     if not n:
         rest, engine_in = np.zeros((0, setup.kept.size, 2)), np.zeros((0, setup.kept.size), bool)
     elif contacts:
@@ -736,6 +762,7 @@ def _fast_shots(
         result = simulate_batch(
             hack[1], setup.speed, setup.heading, setup.position[0, 1:], setup.sheet, DC3_STONE,
             hack[0], spin=setup.spin[:, 0], ice=FCV1_ICE, max_events=max_events,
+            contact_grid_s=grid,
         )  # fmt: skip
         rest, engine_in = result.final_xy, result.in_play
     in_play = np.zeros((n, k), dtype=bool)
@@ -745,27 +772,50 @@ def _fast_shots(
     out[~in_play] = np.nan
     times = track_pos = None
     if track is not None:
-        run = runs[track] if contacts else _fast_run(setup, track, max_events)
+        run = runs[track] if contacts else _fast_run(setup, track, engine)
         times, track_pos = _fast_track(run, setup.kept, width, k)
     found = _fast_contacts(runs, setup.kept, k) if contacts else None
     return DC3Shots(out, in_play, times, track_pos, found)
 
 
-def _fast_run(setup: _FastSetup, q: int, max_events: int) -> SimulationResult:
-    """Shot ``q`` of ``setup`` alone through :func:`sim.multistone.simulate` (its events and
-    exact paths)."""
+def _fast_run(setup: _FastSetup, q: int, engine: tuple[int, float | None]) -> SimulationResult:
+    """Shot ``q`` of ``setup`` alone through the event engine, its steps recorded, as
+    :func:`sim.multistone.simulate` runs it (its events and exact paths), with ``engine``'s
+    ``max_events`` and ``contact_grid_s`` (which :func:`sim.multistone.simulate` does not take:
+    this is its body on input already checked, with the grid passed on)."""
+    max_events, grid = engine
+    dynamics = dynamics_for(FCV1_ICE, DC3_STONE)
+    p, v, w = setup.position[q], setup.velocity[q], setup.spin[q]
+    steps: list[LaneStep] = []
     try:
-        return simulate(
-            setup.position[q],
-            setup.velocity[q],
-            setup.sheet,
-            DC3_STONE,
-            dynamics=dynamics_for(FCV1_ICE, DC3_STONE),
-            max_events=max_events,
-            spins=setup.spin[q],
-        )
+        outcome = run_lanes(
+            p[None], v[None], setup.sheet, DC3_STONE, dynamics, max_events, record=steps,
+            spin=w[None], contact_grid_s=grid,
+        )  # fmt: skip
     except EventLimitExceeded as error:
         raise EventLimitExceeded(error.limit, error.time_s, q) from None
+    events, outs = recorded_events(steps, DC3_STONE)
+    return SimulationResult(
+        final_xy=outcome.final_xy[0],
+        in_play=outcome.in_play[0],
+        events=tuple(events),
+        out_events=tuple(outs),
+        rest_time_s=float(outcome.rest_time_s[0]),
+        teams=None,
+        sheet=setup.sheet,
+        stone=DC3_STONE,
+        dynamics=dynamics,
+        event_times_s=np.array([0.0] + [step.time_s for step in steps]),
+        _positions=np.stack([p] + [step.position for step in steps]),
+        _velocities=np.stack([v] + [step.velocity for step in steps]),
+        _spins=np.stack([w] + [_spin_of(step, w) for step in steps]),
+        ice=FCV1_ICE.name,
+    )
+
+
+def _spin_of(step: LaneStep, spin: NDArray) -> NDArray:
+    """The spins of a recorded ``step`` (zeros like ``spin`` if it has none)."""
+    return np.zeros_like(spin) if step.spin is None else step.spin
 
 
 def _fast_contacts(runs: list[SimulationResult], kept: NDArray[np.intp], k: int) -> DC3Contacts:

@@ -17,6 +17,7 @@ from _layouts import scatter
 from scipy.integrate import quad
 
 from robots.errors import InvalidParameter, OverlappingStones
+from sim.batch import stepped_offset_m
 from sim.dc3 import (
     BACK_BOARD_Y_M,
     BACK_LINE_Y_M,
@@ -29,6 +30,8 @@ from sim.dc3 import (
     SHEET_WIDTH_M,
     SHOT_SPIN_RAD_S,
     TEE_Y_M,
+    _fast_run,
+    _fast_setup,
     from_sheet,
     simulate_shots,
     to_sheet,
@@ -38,6 +41,7 @@ from sim.dc3 import (
 from sim.ice import dynamics_for
 from sim.ice.params import FCV1_ICE
 from sim.ice.stepped import simulate_stepped
+from sim.multistone import simulate
 from sim.params import WCF_SHEET
 
 F = np.float32
@@ -240,9 +244,12 @@ def test_fast_hit_and_its_contacts_against_the_stepped_mode():
     stepped = simulate_shots(0.08, 3.2, True, layout, contacts=True)
     fast = simulate_shots(0.08, 3.2, True, layout, mode="fast", contacts=True)
     assert np.array_equal(fast.in_play, stepped.in_play)
-    # Measured 9.1 mm on the thrown stone: DC3 finds the contact at the start of the step in
-    # which the stones overlap (here by 2.1 mm), which turns the normal of this half-ball hit.
-    assert np.hypot(*(fast.positions - stepped.positions)[0, 0]) < 0.012
+    # Measured 3.8 mm on the thrown stone with DC3's contact normal (the fast mode's default),
+    # 9.1 mm with the exact one: DC3 finds the contact at the start of the step in which the
+    # stones overlap (here by 2.1 mm), which turns the normal of this half-ball hit.
+    assert np.hypot(*(fast.positions - stepped.positions)[0, 0]) < 0.006
+    exact = simulate_shots(0.08, 3.2, True, layout, mode="fast", contact_grid_s=None)
+    assert 0.006 < np.hypot(*(exact.positions - stepped.positions)[0, 0]) < 0.012
     assert fast.positions[0, 2] == pytest.approx(layout[1], abs=1e-12)
     for res in (stepped, fast):
         assert res.contacts is not None
@@ -280,12 +287,99 @@ def test_fast_track_and_overlapping_layouts():
     )
 
 
+def test_the_fast_mode_with_the_exact_normal_is_the_engine_bit_for_bit():
+    """With ``contact_grid_s=None`` the fast mode's one-at-a-time run (for its contacts) is
+    :func:`sim.multistone.simulate` bit for bit: its rests, flags, events and paths."""
+    layout = np.array([[0.0, TEE_Y_M], [0.35, 38.2], [1.5, 35.0]])
+    setup = _fast_setup(np.array([0.08, 0.0]), np.array([3.2, 2.4]), np.array([True, False]),
+                        layout, SHEET_WIDTH_M)  # fmt: skip
+    for q in range(2):
+        run = _fast_run(setup, q, (5_000, None))
+        engine = simulate(
+            setup.position[q], setup.velocity[q], setup.sheet, DC3_STONE,
+            dynamics=dynamics_for(FCV1_ICE, DC3_STONE), spins=setup.spin[q],
+        )  # fmt: skip
+        np.testing.assert_array_equal(run.final_xy, engine.final_xy)
+        np.testing.assert_array_equal(run.in_play, engine.in_play)
+        assert run.events == engine.events and run.out_events == engine.out_events
+        times = np.linspace(0.0, engine.rest_time_s, 57)
+        np.testing.assert_array_equal(run.sample(times), engine.sample(times))
+        assert run.collisions >= 1
+
+
+def _thin_hits(speed, depth, ccw, phases):
+    """Shots at ``speed`` [m/s] whose thrown stone passes ``depth`` [m] inside the contact
+    circle of a stone on the centre line at the tee (a thin hit), the stone moved up the sheet
+    by fractions of a step of the closing (2.5 mm) so that the contact begins at ``phases``
+    points spread over DC3's step; (vx, vy, layouts)."""
+    stone = np.c_[np.zeros(phases), TEE_Y_M + np.arange(phases) * 2.5e-3 / phases][:, None]
+    across = np.c_[stone[:, 0, 1], -stone[:, 0, 0]] / np.hypot(*stone[:, 0].T)[:, None]
+    target = stone[:, 0] + (2.0 * R - depth) * across
+    vx, vy = _aim(np.full(phases, speed), np.full(phases, ccw), target)
+    return vx, vy, stone
+
+
+def test_dc3_contact_normal_follows_the_stepped_mode_on_a_thin_hit():
+    """A thin hit (3.3 m/s, 3 mm inside the contact circle) at 4 phases of DC3's step: the fast
+    mode with DC3's contact normal (its default) rests within 1 cm of the stepped mode in double
+    precision at every phase, where the exact normal parts from it by more.
+
+    Measured: 0.2 mm with DC3's normal at every phase (what is left is the impact's instant: the
+    stepped mode moves the stones on from where they overlap at the step); 16-45 mm with the
+    exact normal, varying with the phase. The stepped mode in float32 (DC3 itself) is not the
+    reference: its rounding has moved the thrown stone by up to about 1.3 mm along its path by
+    the time it reaches the house, which shifts a thin hit's phase in the step as much as the
+    step itself does (9-53 mm from the fast mode here), and no engine in double precision
+    follows that."""
+    vx, vy, layouts = _thin_hits(3.3, 0.003, True, 8)
+    gaps = []
+    for q in (0, 2, 4, 6):
+        stepped = simulate_shots(vx[q], vy[q], True, layouts[q], dtype=np.float64).positions[0]
+        fast = [
+            simulate_shots(vx[q], vy[q], True, layouts[q], mode="fast", contact_grid_s=grid)
+            for grid in (DT, None)
+        ]
+        assert all(np.array_equal(f.in_play[0], [False, True]) for f in fast)
+        gaps.append([np.hypot(*(f.positions[0, 1] - stepped[1])) for f in fast])
+    dc3, exact = np.array(gaps).T
+    assert np.all(dc3 < 0.01) and np.max(exact) > 0.01
+    assert np.max(dc3) < np.min(exact[exact > 0.005])
+
+
+def test_the_stepped_glide_is_where_sim_batch_puts_it():
+    """:func:`sim.batch.stepped_offset_m` against DC3's stepped glide in double precision: the
+    check shot tracked every 1 ms, the stepped centre less the exact one at the same time is the
+    model's offset within 0.1 mm at every step (measured 0.07 mm; without Euler's gain on the
+    exact speeds the trapezoid's term alone is 0.25 mm off near rest)."""
+    stepped = simulate_shots(0.1, 2.4, True, track=0, dtype=np.float64)
+    fast = simulate_shots(0.1, 2.4, True, mode="fast", track=0)
+    n = min(len(stepped.track_times), len(fast.track_times))
+    exact = fast.track_positions[:n, 0]
+    velocity = np.gradient(exact, DT, axis=0)
+    moving = np.hypot(*velocity.T) > 0.05
+    model = stepped_offset_m(DT, np.array([0.1, 2.4]), velocity, FCV1_ICE)
+    error = np.hypot(*(stepped.track_positions[:n, 0] - exact - model)[moving].T)
+    assert moving.sum() > 25_000 and error.max() < 1e-4
+    trapezoid = np.hypot(
+        *(stepped.track_positions[:n, 0] - exact - 0.5 * DT * (velocity - [0.1, 2.4]))[moving].T
+    )
+    assert trapezoid.max() > 2e-4
+
+
+@pytest.mark.parametrize("value", [0.0, 0.02, np.nan, "1 ms"])
+def test_bad_contact_grid_is_refused(value):
+    with pytest.raises(InvalidParameter, match="contact_grid_s"):
+        simulate_shots(0.1, 2.4, True, mode="fast", contact_grid_s=value)
+
+
 # --- the study ------------------------------------------------------------------------------
 
 
-def test_fast_mode_misses_no_contact_on_random_shots_among_8_stones():
-    """The reduced study (docs/curl_validation.md): 160 random shots at 4 layouts of 7 stones."""
-    fig = compare_modes(4, 40, refine=(2.5e-4,))
+@pytest.mark.parametrize("normal", ["dc3", "exact"])
+def test_fast_mode_misses_no_contact_on_random_shots_among_8_stones(normal):
+    """The reduced study (docs/curl_validation.md): 160 random shots at 4 layouts of 7 stones,
+    with the fast mode's default contact normal (DC3's) and with the exact one."""
+    fig = compare_modes(4, 40, refine=(2.5e-4,), contact_grid_s=DT if normal == "dc3" else None)
     assert fig["shots"] == 160 and fig["stepped contacts"] > 160
     # No contact the steps cannot explain is missing from either mode where nothing before it
     # differs (a shot's first contact); none at all once the paths may part by the free glides'
@@ -294,17 +388,20 @@ def test_fast_mode_misses_no_contact_on_random_shots_among_8_stones():
     assert fig["of them first contacts"] == 0 and fig["of them first contacts (fast)"] == 0
     assert fig["of them first contacts (gap)"] == 0
     assert fig["of them first contacts (fast, gap)"] == 0
-    # Measured on these shots: one shot whose contact sets differ (a chain after a thin hit), which
-    # has the fast mode's contacts once the stepped mode's step is 0.25 ms; one stone in play in
-    # one mode only, in a shot with the same contacts in both (a line between its rests).
+    # Measured on these shots: one or two shots whose contact sets differ (a chain after a thin
+    # hit; with the exact normal it has the fast mode's contacts once the stepped mode's step is
+    # 0.25 ms); one or two stones in play in one mode only, in shots with the same contacts in
+    # both (a line between its rests).
     assert fig["shots whose contacts differ"] <= 4
-    assert fig["differing shots, stepped at 0.25 ms: as fast"] >= 1
+    if normal == "exact":
+        assert fig["differing shots, stepped at 0.25 ms: as fast"] >= 1
     assert fig["shots with an in-play disagreement"] <= 4
     # Free glides: within the largest gap of the benchmark's (measured up to 6.7 mm here).
     n, median, _, largest = fig["rest gaps [m], no contact"]
     assert n > 10 and median < 4e-3 and largest < GLIDE_GAP_M
-    # One contact: millimetres as a rule (median 1.0 mm); thin hits part by up to 15 cm, as
-    # DC3's outcome of a thin hit depends on where in a step the stones first overlap.
+    # One contact: millimetres as a rule (median 1.0 mm exact, 1.7 mm with DC3's normal); thin
+    # hits part by up to 15 cm, as DC3's outcome of a thin hit depends on where in a step the
+    # stones first overlap and on its float32 drift along the path before.
     n, median, _, _ = fig["rest gaps [m], one contact"]
     assert n > 50 and median < 3e-3
 
@@ -331,12 +428,18 @@ def test_the_missed_contact_check_can_fail():
 def test_study():
     """Prints the figures of docs/curl_validation.md: 10,000 shots at 100 layouts."""
     started = time.perf_counter()
-    glide, single, double, worst = benchmark_gaps(2000)
-    print(f"\nbenchmark: free glides {_spread(glide)}, one contact {_spread(single)}")
-    print(f"one contact against the stepped mode in double precision: {_spread(double)}")
-    print(f"one contact over 1 cm: {(single > 0.01).sum()}, over 5 cm: {(single > 0.05).sum()}")
-    for dt, gaps in zip((1, 0.5, 0.25, 0.125, 0.0625), converging(worst), strict=True):
-        print(f"ten largest one-contact gaps [mm], stepped at {dt} ms: {np.round(gaps * 1e3, 1)}")
+    gaps, worst, worst_grid = benchmark_gaps(2000)
+    for name, found in gaps.items():
+        over = f"over 1 cm: {(found > 0.01).sum()}, over 5 cm: {(found > 0.05).sum()}"
+        print(f"benchmark, {name}: {_spread(found)}, {over}")
+    steps = (1, 0.5, 0.25, 0.125, 0.0625)
+    for dt, found in zip(steps, converging(worst), strict=True):
+        print(f"ten largest one-contact gaps [mm] (exact normal), stepped at {dt} ms: "
+              f"{np.round(found * 1e3, 1)}")  # fmt: skip
+    for dt, found in zip(steps, converging(worst_grid, grid=True), strict=True):
+        print(f"ten largest one-contact gaps [mm] (step's normal), stepped at {dt} ms: "
+              f"{np.round(found * 1e3, 1)}")  # fmt: skip
+    print(f"benchmark wall {time.perf_counter() - started:.0f} s")
     fig = compare_modes(100, 100)
     for key, value in fig.items():
         print(f"{key}: {value}")
@@ -496,9 +599,12 @@ def stepped_with_step(vx, vy, ccw, layouts, dt):
     return xy, res.contacts.first_step >= 0
 
 
-def compare_modes(n_layouts, shots_per_layout, seed=STUDY_SEED, refine=(5e-4, 2.5e-4)):
+def compare_modes(
+    n_layouts, shots_per_layout, seed=STUDY_SEED, refine=(5e-4, 2.5e-4), contact_grid_s=DT
+):
     """The study: ``n_layouts`` random layouts (:func:`study_layout`), ``shots_per_layout``
-    random shots at each (:func:`study_shots`), through both modes with their contacts; then
+    random shots at each (:func:`study_shots`), through both modes with their contacts (the
+    fast mode with ``contact_grid_s``: DC3's contact normal, or None for the exact one); then
     the shots whose contact sets differ again through the stepped mode with the finer steps
     ``refine`` [s]. Returns the figures of docs/curl_validation.md as a dict."""
     rng = np.random.default_rng(seed)
@@ -507,7 +613,9 @@ def compare_modes(n_layouts, shots_per_layout, seed=STUDY_SEED, refine=(5e-4, 2.
         layout = study_layout(rng)
         vx, vy, ccw, _ = study_shots(rng, layout, shots_per_layout)
         stepped = simulate_shots(vx, vy, ccw, layout, contacts=True)
-        fast = simulate_shots(vx, vy, ccw, layout, mode="fast", contacts=True)
+        fast = simulate_shots(
+            vx, vy, ccw, layout, mode="fast", contacts=True, contact_grid_s=contact_grid_s
+        )
         rows.append((stepped, fast, (vx, vy, ccw, layout)))
     figures = _figures(rows)
     figures.update(_refined(rows, refine))
@@ -568,6 +676,9 @@ def _refined(rows, refine):
             picked.append((vx[q], vy[q], ccw[q], layout, stepped.contacts.touched[q],
                            fast.contacts.touched[q]))  # fmt: skip
     out = {}
+    for dt in refine:
+        out[f"differing shots, stepped at {dt * 1e3:g} ms: as fast"] = 0
+        out[f"differing shots, stepped at {dt * 1e3:g} ms: set changed from 1 ms"] = 0
     if not picked:
         return out
     vx, vy, ccw, layouts, at_1ms, fast = (np.array(a) for a in zip(*picked, strict=True))
@@ -601,45 +712,57 @@ def _spread(gaps):
 def benchmark_gaps(n=400, seed=STUDY_SEED):
     """The benchmark shots: the draws among ``n`` shots at a study layout (:func:`study_shots`)
     taken on an empty sheet, and ``n`` shots at one resting stone in or near the house (draws
-    and hits, 20 per stone); the rest gaps [m] between the modes of the stones in play in both:
-    (free glides, the shots with the one contact in both modes (both stones), the same against
-    the stepped mode in double precision), and the shots (vx, vy, ccw, stone) of the ten
-    largest one-contact gaps."""
+    and hits, 20 per stone); the rest gaps [m] between the modes of the stones in play in both,
+    by name: ``"free glides"``; for the fast mode with DC3's contact normal (its default) and
+    with the exact one (``contact_grid_s=None``, names ending ``", exact normal"``), the stones
+    of the shots with the one contact in both modes, against the stepped mode (``"one
+    contact"``) and against it in double precision (``"..., float64"``). Also the shots (vx,
+    vy, ccw, stone) of the ten largest one-contact gaps of the exact normal, and of DC3's."""
     rng = np.random.default_rng(seed)
     vx, vy, ccw, hit = study_shots(rng, study_layout(rng), 2 * n)
     vx, vy, ccw = vx[~hit][:n], vy[~hit][:n], ccw[~hit][:n]
     stepped = simulate_shots(vx, vy, ccw)
     fast = simulate_shots(vx, vy, ccw, mode="fast")
     both = stepped.in_play[:, 0] & fast.in_play[:, 0]
-    glide = np.hypot(*(stepped.positions - fast.positions)[both, 0].T)
-    single, double, worst = [], [], []
+    gaps = {"free glides": [np.hypot(*(stepped.positions - fast.positions)[both, 0].T)]}
+    worst: dict[str, list] = {"": [], ", exact normal": []}
     for _ in range(n // 20):
         stone = np.array([[rng.uniform(-1.6, 1.6), rng.uniform(35.0, 40.2)]])
         vx, vy, ccw, _ = study_shots(rng, stone, 20)
         stepped = simulate_shots(vx, vy, ccw, stone, contacts=True)
-        fast = simulate_shots(vx, vy, ccw, stone, mode="fast", contacts=True)
-        one = stepped.contacts.touched[:, 0] & fast.contacts.touched[:, 0]
-        keep = one[:, None] & stepped.in_play & fast.in_play
-        gap = np.hypot(*(stepped.positions - fast.positions).transpose(2, 0, 1))
-        single.append(gap[keep])
         fine = simulate_shots(vx, vy, ccw, stone, dtype=np.float64)
-        double.append(np.hypot(*(fine.positions - fast.positions).transpose(2, 0, 1))[keep])
-        largest = np.where(keep, gap, 0.0).max(axis=1)
-        worst += [(largest[q], vx[q], vy[q], ccw[q], stone) for q in range(len(vx))]
-    worst = sorted(worst, key=lambda w: -w[0])[:10]
-    return glide, np.concatenate(single), np.concatenate(double), [w[1:] for w in worst]
+        for name, grid in (("", DT), (", exact normal", None)):
+            fast = simulate_shots(
+                vx, vy, ccw, stone, mode="fast", contacts=True, contact_grid_s=grid
+            )
+            one = stepped.contacts.touched[:, 0] & fast.contacts.touched[:, 0]
+            keep = one[:, None] & stepped.in_play & fast.in_play
+            gap = np.hypot(*(stepped.positions - fast.positions).transpose(2, 0, 1))
+            gaps.setdefault("one contact" + name, []).append(gap[keep])
+            double = np.hypot(*(fine.positions - fast.positions).transpose(2, 0, 1))[keep]
+            gaps.setdefault("one contact, float64" + name, []).append(double)
+            largest = np.where(keep, gap, 0.0).max(axis=1)
+            worst[name] += [(largest[q], vx[q], vy[q], ccw[q], stone) for q in range(len(vx))]
+    tops = [[w[1:] for w in sorted(worst[name], key=lambda w: -w[0])[:10]] for name in worst]
+    return {name: np.concatenate(parts) for name, parts in gaps.items()}, tops[1], tops[0]
 
 
-def converging(shots, steps=(1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)):
+def converging(shots, steps=(1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5), grid=False):
     """The largest rest gap [m] of each of the ``shots`` (vx, vy, ccw, layout) between the fast
     mode and the stepped mode in double precision with each of the ``steps`` [s]: (len(steps),
-    len(shots))."""
+    len(shots)). The fast mode takes the exact normal, or with ``grid`` the normal of each
+    step (``contact_grid_s`` = the step)."""
     vx, vy, ccw, layouts = (np.array(a) for a in zip(*shots, strict=True))
-    fast = np.stack(
-        [simulate_shots(*shot[:3], shot[3], mode="fast").positions[0] for shot in shots]
-    )
     out = []
     for dt in steps:
+        fast = np.stack(
+            [
+                simulate_shots(
+                    *shot[:3], shot[3], mode="fast", contact_grid_s=dt if grid else None
+                ).positions[0]
+                for shot in shots
+            ]
+        )
         xy, _ = stepped_with_step(vx, vy, ccw, layouts, dt)
         out.append(np.nanmax(np.hypot(*(xy - fast).transpose(2, 0, 1)), axis=1))
     return np.array(out)
