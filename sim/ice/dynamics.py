@@ -277,7 +277,7 @@ class Sweep:
         self.error_m = _path_error_m(glide)
         launch = self.launch
         count = len(launch.speed)
-        self.end_x, self.end_y, _, _ = glide._at_speed(launch, np.zeros(count))
+        self.end_x, self.end_y = glide._rest_xy(launch)
         chord = np.hypot(self.end_x - launch.x, self.end_y - launch.y)
         path = glide._distance_to_rest(launch.speed)
         self.whole = _capsule_radius(path, chord, self.error_m)
@@ -327,7 +327,7 @@ class Sweep:
         (the rest position, at k = M: the last piece is the straight part below u*), the
         times and path lengths to them from the closed forms, and the capsules' radii."""
         glide = self.glide
-        launch = _Launch(*(a[rows, None] for a in self.launch))
+        launch = _Launch(*(np.take(a, rows)[:, None] for a in self.launch))
         stop = np.minimum(launch.stop, launch.speed)
         turning = np.sqrt(stop * stop + (launch.speed**2 - stop * stop) * _SHARES[None, :])
         speeds = np.concatenate([turning, np.zeros((rows.size, 1))], axis=1)
@@ -505,16 +505,18 @@ class Sweep:
         capsules come within reach: searched in time, up to the first rest of the two (most
         are pairs that have just struck each other, which the first step sends apart)."""
         glide, launch = self.glide, self.launch
-        horizon = np.minimum(launch.rest[i], launch.rest[j])
-        li, lj = launch.take(i), launch.take(j)
+        horizon = np.minimum(np.take(launch.rest, i), np.take(launch.rest, j))
 
         def gap_at(rows: NDArray, t: NDArray) -> tuple[NDArray, NDArray, Bounds]:
-            ai, aj = li.take(rows), lj.take(rows)
+            ri, rj = np.take(i, rows), np.take(j, rows)
+            sign_i, sign_j = np.take(launch.sign, ri), np.take(launch.sign, rj)
             if not t.any():  # the first step starts from the launch states themselves
-                si, sj = ai.speed, aj.speed
-                xi, yi, vxi, vyi = ai.x, ai.y, si * ai.c0, si * ai.s0
-                xj, yj, vxj, vyj = aj.x, aj.y, sj * aj.c0, sj * aj.s0
+                first = (launch.x, launch.y, launch.speed, launch.c0, launch.s0)
+                xi, yi, si, ci, oi = (np.take(a, ri) for a in first)
+                xj, yj, sj, cj, oj = (np.take(a, rj) for a in first)
+                vxi, vyi, vxj, vyj = si * ci, si * oi, sj * cj, sj * oj
             else:
+                ai, aj = launch.take(ri), launch.take(rj)
                 si, sj = glide._end_speed(ai, t), glide._end_speed(aj, t)
                 xi, yi, vxi, vyi = glide._at_speed(ai, si)
                 xj, yj, vxj, vyj = glide._at_speed(aj, sj)
@@ -527,14 +529,14 @@ class Sweep:
             ex, ey = rx / length, ry / length
             safe_i, safe_j = np.maximum(si, 1e-300), np.maximum(sj, 1e-300)
             # Stone i closes the gap moving along e, stone j moving along -e.
-            side_i = ai.sign * (ex * vyi - ey * vxi) / safe_i
-            side_j = -aj.sign * (ex * vyj - ey * vxj) / safe_j
+            side_i = sign_i * (ex * vyi - ey * vxi) / safe_i
+            side_j = -sign_j * (ex * vyj - ey * vxj) / safe_j
             estimate = _closing_time(length - distance, slope)
             bi, cap_i = glide._approach_bound(
-                safe_i, (ex * vxi + ey * vyi) / safe_i, side_i, ai.sign, estimate
+                safe_i, (ex * vxi + ey * vyi) / safe_i, side_i, sign_i, estimate
             )
             bj, cap_j = glide._approach_bound(
-                safe_j, -(ex * vxj + ey * vyj) / safe_j, side_j, aj.sign, estimate
+                safe_j, -(ex * vxj + ey * vyj) / safe_j, side_j, sign_j, estimate
             )
             cap = np.minimum(cap_i, cap_j)
             return length - distance, slope, [(ever, np.full(length.shape, np.inf)), (bi + bj, cap)]
@@ -668,6 +670,35 @@ def _straight_search(
         found[act[rows]] = launch.rest[rows] - glide._time_to_rest(speed)
 
 
+def _plane_steps(
+    glide: FreeGlide,
+    launch: _Launch,
+    u: NDArray,
+    heading: tuple[NDArray, NDArray],
+    ever: NDArray,
+    planes: list[_Plane],
+) -> NDArray:
+    """The longest steps [s] that the gaps ``planes`` of :func:`_single_search` prove free
+    of contact, for stones of ``launch`` now at speeds ``u`` [m/s] with the unit headings
+    ``heading`` (ux, uy), under the bound ``ever`` [m/s^2] of their accelerations."""
+    ux, uy = heading
+    always = np.full(u.shape, np.inf)
+    step = np.zeros(u.shape)
+    terms = glide._approach_terms(u, launch.sign)
+    for k, plane in enumerate(planes):
+        # Over a short turn the friction works against an approach: the directed bound.
+        side = launch.sign * (plane.dx * uy - plane.dy * ux)
+        estimate = _closing_time(plane.gap, plane.slope)
+        directed, cap = glide._approach_bound(
+            u, plane.dx * ux + plane.dy * uy, side, launch.sign, estimate, terms
+        )
+        more = _step(plane.gap, plane.slope, [(ever, always), (directed, cap)])
+        # A further bound proves only the stretch to its own first root (nothing if it is
+        # already closed).
+        step = np.maximum(step, more if k == 0 else np.where(plane.gap > CONTACT_TOL_M, more, 0))
+    return step
+
+
 def _single_search(
     sweep: Sweep,
     rows: NDArray,
@@ -718,7 +749,6 @@ def _single_search(
         closing = (gap <= CONTACT_TOL_M) & (slope < -CLOSING_TOL_M_S)
         if closing.any():
             found[act[closing]] = launch.rest[closing] - glide._time_to_rest(u[closing])
-        always = np.full(u.shape, np.inf)
         ux, uy = vx / u, vy / u
         # Below u* the rest of the glide is a straight line: its contact in closed form.
         straight = ~closing & (u <= launch.stop)
@@ -726,21 +756,15 @@ def _single_search(
             where = np.flatnonzero(straight)
             _straight_search(glide, launch, act, where, u, (x, y, ux, uy), straight_of, found)
             closing = closing | straight
-        step = np.zeros(u.shape)
-        terms = glide._approach_terms(u, launch.sign)
-        for k, plane in enumerate(planes):
-            # Over a short turn the friction works against an approach: the directed bound.
-            side = launch.sign * (plane.dx * uy - plane.dy * ux)
-            estimate = _closing_time(plane.gap, plane.slope)
-            directed, cap = glide._approach_bound(
-                u, plane.dx * ux + plane.dy * uy, side, launch.sign, estimate, terms
-            )
-            more = _step(plane.gap, plane.slope, [(ever, always), (directed, cap)])
-            # A further bound proves only the stretch to its own first root (nothing if it is
-            # already closed).
-            step = np.maximum(
-                step, more if k == 0 else np.where(plane.gap > CONTACT_TOL_M, more, 0)
-            )
+        if 4 * np.count_nonzero(closing) > closing.size:
+            # Most searches are done (stones without spin go straight at once): the steps only
+            # for the others.
+            left = ~closing
+            act, u, ever, ux, uy = (np.compress(left, a) for a in (act, u, ever, ux, uy))
+            grid, launch = np.compress(left, grid, axis=0), launch.take(left)
+            planes = [_Plane(*(np.compress(left, a) for a in plane)) for plane in planes]
+            closing = np.zeros(act.size, dtype=bool)
+        step = _plane_steps(glide, launch, u, (ux, uy), ever, planes)
         # The true speed after the step is at most u - f(u) h (f grows as the stone slows), so
         # this speed is reached no later than the safe time.
         u_next = u - glide._deceleration(u) * step

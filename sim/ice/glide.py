@@ -790,18 +790,23 @@ class FreeGlide:
         elif not below.any():
             along, across, cos_t, sin_t = self._turning_part(*turning, end)
         else:
-            parts = [np.empty(end.shape) for _ in range(4)]
-            above = ~below
-            low = [np.broadcast_to(a, end.shape)[below] for a in straight]
-            high = [np.broadcast_to(a, end.shape)[above] for a in turning]
+            # Each part on its own cells (np.take and np.put on flat indices: the fast paths),
+            # the launch's values read from each cell's glide.
+            flat = below.ravel()
+            low_at, high_at = np.flatnonzero(flat), np.flatnonzero(~flat)
+            per = end.shape[1] if end.ndim == 2 else 1
+            low = [np.take(a.ravel(), low_at // per) for a in straight]
+            high = [np.take(a.ravel(), high_at // per) for a in turning]
+            parts = [np.empty(end.size) for _ in range(4)]
             for out, a, b in zip(
                 parts,
-                self._straight_part(low[0], low[1], low[2], low[3], low[4], end[below]),
-                self._turning_part(high[0], high[1], high[2], high[3], high[4], end[above]),
+                self._straight_part(low[0], low[1], low[2], low[3], low[4], end.flat[low_at]),
+                self._turning_part(high[0], high[1], high[2], high[3], high[4], end.flat[high_at]),
                 strict=True,
             ):
-                out[below], out[above] = a, b
-            along, across, cos_t, sin_t = parts
+                np.put(out, low_at, a)
+                np.put(out, high_at, b)
+            along, across, cos_t, sin_t = (part.reshape(end.shape) for part in parts)
         c0, s0, sign = launch.c0, launch.s0, launch.sign
         dx, dy = along, sign * across
         x = launch.x + (c0 * dx - s0 * dy)
@@ -810,6 +815,18 @@ class FreeGlide:
         vx = end * (c0 * cos_t - s0 * sin_t)
         vy = end * (s0 * cos_t + c0 * sin_t)
         return x, y, vx, vy
+
+    def _rest_xy(self, launch: _Launch) -> tuple[NDArray, NDArray]:
+        """The rest positions x, y [m] (B,) of the glides of ``launch``: :meth:`_at_speed` at
+        speed 0, which is always below or at ``u*`` (the straight part to rest is nothing
+        where the spin outlasts the glide), so the straight part gives it alone."""
+        end = np.zeros_like(launch.speed)
+        along, across, _, _ = self._straight_part(
+            launch.straight, launch.stop_along, launch.stop_across, launch.stop_cos,
+            launch.stop_sin, end,
+        )  # fmt: skip
+        c0, s0, dy = launch.c0, launch.s0, launch.sign * across
+        return launch.x + (c0 * along - s0 * dy), launch.y + (s0 * along + c0 * dy)
 
     def _turning_part(
         self,
