@@ -212,7 +212,8 @@ class PartSamples(NamedTuple):
             it) in the sheet frame [m], shape (K, 3).
         stone_velocity_m_s: Its velocity in the sheet frame [m/s], shape (K, 3).
         stone_spin_rad_s: Its angular velocity about the vertical [rad/s], shape (K,).
-        wheel_traction_ratio: Each wheel's traction ratio |f_i| / (mu N_i), shape (K, 4).
+        wheel_traction_ratio: Each wheel's traction ratio |f_i| / (mu N_i), its scrub counted when
+            the base yaws (:mod:`planning.wheels`), shape (K, 4).
         footprint_y_m: Sheet y of the base's footprint corners [m], shape (K, corners).
     """
 
@@ -278,7 +279,14 @@ def sample_part(robot, part: Segment, throw: Throw, ts) -> PartSamples:
         support.append(np.r_[wrench.linear, wrench.angular])
     tau = np.array(taus)
     w = np.array(support).T
-    ratios = wheel_traction_ratios(robot.contacts_xy, tuple(w), robot.friction_coefficient)
+    lateral = -np.sin(pose[:, 2]) * rate[:, 0] + np.cos(pose[:, 2]) * rate[:, 1]
+    ratios = wheel_traction_ratios(
+        robot.contacts_xy,
+        tuple(w),
+        robot.friction_coefficient,
+        yaw_rate=rate[:, 2],
+        lateral_speed=lateral,
+    )
     return PartSamples(
         ts,
         q,

@@ -366,6 +366,7 @@ def check_throw(
     margin: float = 0.0,
     side_clearance_m: float = 0.0,
     wheel_speed_margin: float | None = None,
+    straight_start: bool = True,
 ) -> PushRequirements:
     """Check every condition; return the requirements if all hold.
 
@@ -380,6 +381,10 @@ def check_throw(
         side_clearance_m: Distance (>= 0) [m] the footprint keeps from the side lines.
         wheel_speed_margin: Relative margin (>= 0) kept from the wheel-speed limit; None for
             ``margin``.
+        straight_start: False for a curved push (:mod:`planning.optimize`, ``push="curved"``):
+            its start pose is the optimiser's, so the start's conditions (the stone and the
+            footprint on the sheet at eq 31's start) are not checked here; the straight push's
+            traction condition still is (a curved push of the same throw is rarely shorter).
 
     Raises:
         InfeasibleThrow: for the first violated bound, in the order of the module docstring.
@@ -402,12 +407,11 @@ def check_throw(
         raise InfeasibleThrow("throw_point_on_sheet", abs(throw.y0), y_max, "|y0| of the release")
     if throw.x0 > x_max:
         raise InfeasibleThrow("throw_point_on_sheet", throw.x0, x_max, "x0 of the release")
-    stone_start_xy(throw, sheet, stone.radius_m)
     l_bh = robot.handle_distance_m
     footprint = np.asarray(robot.footprint_m) if robot.footprint_m is not None else None
+    if straight_start:
+        _check_straight_start(throw, l_bh, footprint, sheet, stone.radius_m, clearance)
     if footprint is not None:
-        start = start_line_state(throw, l_bh, sheet, stone.radius_m)
-        _footprint_bound(footprint, start, sheet, clearance, "start_point_on_sheet", "at the start")
         end = throw_line_state(throw, l_bh)
         _footprint_bound(footprint, end, sheet, clearance, "throw_point_on_sheet", "at the release")
     req = push_requirements(throw, robot, sheet, stone)
@@ -454,6 +458,14 @@ def check_throw(
                 "x of the robot's footprint where the braking ends, against the sheet's end",
             )
     return req
+
+
+def _check_straight_start(throw, l_bh, footprint, sheet, radius, clearance) -> None:
+    """The start's conditions of a straight push: the stone and the footprint on the sheet."""
+    stone_start_xy(throw, sheet, radius)
+    if footprint is not None:
+        start = start_line_state(throw, l_bh, sheet, radius)
+        _footprint_bound(footprint, start, sheet, clearance, "start_point_on_sheet", "at the start")
 
 
 def feasible_mask(

@@ -85,7 +85,7 @@ import pinocchio as pin
 from planning._checks import require_throw
 from planning.feasibility import RobotLimits, robot_limits
 from planning.states import LineState, push_length_m, start_line_state, throw_line_state
-from planning.wheels import wheel_forces, wheel_loads
+from planning.wheels import scrubbing_wheel_forces, wheel_forces, wheel_loads
 from planning.wrist import WRIST_JOINT, WristModel, ice_torque_n_m
 from robots.angles import q_from_angles
 from robots.casadi_twin import CasadiTwin
@@ -109,6 +109,14 @@ SOLVERS = ("ipopt", "fatrop")
 """Names accepted by ``OptimizerOptions.solver``."""
 ARMS = ("fixed", "wrist", "free")
 """Names accepted by ``OptimizerOptions.arm``."""
+PUSHES = ("auto", "straight", "curved")
+"""Names accepted by ``OptimizerOptions.push``."""
+WHEEL_MODELS = ("scrub", "split")
+"""Names accepted by ``OptimizerOptions.wheels``."""
+CURVED_MAX_ITER = 500
+"""Ipopt's iteration limit for a curved push (its start is further from the optimum)."""
+_START_THETA_MAX = 0.6
+"""Bound [rad] on the base's heading against phi0 in a curved push."""
 
 _PLANAR = [0, 1, 5]
 """Rows of the planar joint's generalised force (Fx, Fy, Mz) in the rigid-body outputs."""
@@ -221,6 +229,17 @@ class OptimizerOptions:
         wrist_acceleration_max_rad_s2: Bound on the wrist's acceleration beta'' in [rad/s^2]
             (``arm="wrist"``; the URDF gives no acceleration limit: the same assumption as the
             arm's retimed motions, ``planning.plan.ARM_ACCELERATION_LIMIT_RAD_S2``).
+        push: ``"straight"`` (the start state of eq 31, the push along phi0: the paper's),
+            ``"curved"`` (the start pose free with the stone on the start line and the robot on
+            the sheet, the push curving onto the line of phi0, the wheels' scrub counted:
+            :mod:`planning.wheels`) or ``"auto"`` (the NLP of ``"straight"``; a planner curves
+            the push of a throw whose straight start is off the sheet,
+            :meth:`planning.plan.ThrowPlanner.curves`).
+        wheels: ``"scrub"`` (each wheel's force: its scrub when the base yaws plus the
+            least-norm split of the rest, :mod:`planning.wheels`; what the dense check counts)
+            or ``"split"`` (the least-norm split alone, the model before scrubbing was counted:
+            its plans may yaw a little for load balance, and the scrub of that yaw can take a
+            plan at the traction bound a few per cent beyond it in the dense check).
         tol: Solver tolerance.
         max_iter: Iteration limit.
     """
@@ -236,6 +255,8 @@ class OptimizerOptions:
     side_clearance_m: float = 1e-3
     yaw_rate_max_rad_s: float = 1.0
     wrist_acceleration_max_rad_s2: float = 2.0
+    push: str = "auto"
+    wheels: str = "scrub"
     tol: float = 1e-9
     max_iter: int = 200
 
@@ -244,6 +265,10 @@ class OptimizerOptions:
             raise InvalidParameter("solver", self.solver, f"one of {SOLVERS}")
         if self.arm not in ARMS:
             raise InvalidParameter("arm", self.arm, f"one of {ARMS}")
+        if self.push not in PUSHES:
+            raise InvalidParameter("push", self.push, f"one of {PUSHES}")
+        if self.wheels not in WHEEL_MODELS:
+            raise InvalidParameter("wheels", self.wheels, f"one of {WHEEL_MODELS}")
         if not 0.0 < self.wrist_acceleration_max_rad_s2 <= 1e3:
             raise InvalidParameter(
                 "wrist_acceleration_max_rad_s2", self.wrist_acceleration_max_rad_s2,
@@ -299,9 +324,11 @@ class PushSolution:
         base_acc: Base accelerations per interval, (N, 3).
         arm_q, arm_dq: Arm angles [rad] and rates [rad/s], (N + 1, 6).
         arm_ddq: Arm accelerations per interval [rad/s^2], (N, 6).
-        start_state, throw_state: The base states at the two lines (eq 31, eq 30).
+        start_state, throw_state: The base states at the two lines (eq 31 or the curved
+            push's start, eq 30).
         stats: Solver statistics.
         throw: The throw it was solved for.
+        nlp: The name of the NLP that solved it (:attr:`PushOptimizer.name`).
     """
 
     t: np.ndarray
@@ -315,6 +342,7 @@ class PushSolution:
     throw_state: LineState
     stats: SolverStats
     throw: Throw | None = None
+    nlp: str = ""
     _primal: np.ndarray | None = field(repr=False, default=None)
     _dual_g: np.ndarray | None = field(repr=False, default=None)
     _dual_x: np.ndarray | None = field(repr=False, default=None)
@@ -392,6 +420,16 @@ class PlanningRobot:
         tau = pin.rnea(model, data, q, v, a, fext)
         support = data.f[1]
         return np.r_[support.linear, support.angular, tau[3:]]
+
+
+def line_origin(throw: Throw, handle_distance_m: float, sheet: Sheet) -> LineState:
+    """The base at rest where a straight push along phi0 would start (eq 31), wherever that is
+    (on the sheet or not): the origin of the push's line frame."""
+    d = push_length_m(throw, sheet)
+    phi = throw.heading
+    ys = throw.y0 - d * math.sin(phi)
+    l_bh = handle_distance_m
+    return LineState(sheet.start_line_m - l_bh * math.cos(phi), ys - l_bh * math.sin(phi), phi, 0.0)
 
 
 def _local_rates(pose, rate, acc, lib=ca):
@@ -545,6 +583,9 @@ class PushOptimizer:
         t0 = time.perf_counter()
         self.robot, self.sheet, self.options = robot, sheet, options
         self._free = options.arm == "free"
+        self._curved = options.push == "curved"
+        self.name = f"{options.arm}/{'curved' if self._curved else 'straight'}"
+        """Which NLP this is (the arm's mode and the push's), as solutions record it."""
         self._wrist = (
             WristModel(robot.held.model, robot.grasp.arm_angles_rad, robot.stone)
             if options.arm == "wrist"
@@ -664,6 +705,8 @@ class PushOptimizer:
                 x1 = self._add_gap(nlp, xk, uk, h, xs[k + 1])
             if 0 < k < n:
                 self._add_knot_limits(nlp, xk)
+            if k == 0 and self._curved:
+                self._add_start(nlp, xk)
             if free and k > 0:
                 self._add_grip(nlp, xk)
             if k == n:
@@ -671,7 +714,9 @@ class PushOptimizer:
                     self._add_release(nlp, xk)
                 break
             self._add_loads(nlp, xk, uk)
-            if k == n - 1:  # the release, as a function of this stage (fatrop's structure)
+            # the release, as a function of this stage (fatrop's structure); with the scrub
+            # counted a turning base's loads change within an interval: its end is checked too
+            if k == n - 1 or o.wheels == "scrub":
                 self._add_loads(nlp, x1, uk)
             objective += h * self._effort(nlp, xk, uk) / o.time_weight
         objective += xs[-1][STATE.duration]
@@ -745,6 +790,27 @@ class PushOptimizer:
         ys = [base_y + sh * cx + ch * cy for cx, cy in r.footprint_xy]
         nlp.add(ca.vertcat(*ys), -y_lim, y_lim)
 
+    def _add_start(self, nlp: _Transcription, xk) -> None:
+        """Add, for a curved push at its start: the stone centre on the start line and wholly on
+        the sheet, and every footprint corner inside the side lines (less the clearance)."""
+        o, r = self.options, self.robot
+        d, phi = nlp.d, nlp.phi
+        l_bh = r.spec.handle_distance_m
+        along, lateral, theta = xk[STATE.along], xk[STATE.lateral], xk[STATE.theta]
+        c, s = ca.cos(phi), ca.sin(phi)
+        heading = phi + theta
+        # the line's origin is the straight start: stone on the start line, l_b-h ahead of it
+        stone_x = d * (c * along - s * lateral) + l_bh * (ca.cos(heading) - c)
+        base_y = nlp.y_start + d * (s * along + c * lateral)
+        stone_y = base_y + l_bh * ca.sin(heading)
+        y_stone = self.sheet.half_width_m - r.stone.radius_m
+        bound = np.array([0.0, y_stone])
+        nlp.add(ca.vertcat(stone_x / d, stone_y), -bound, bound)
+        ch, sh = ca.cos(heading), ca.sin(heading)
+        y_lim = self.sheet.half_width_m - o.side_clearance_m
+        ys = [base_y + sh * cx + ch * cy for cx, cy in r.footprint_xy]
+        nlp.add(ca.vertcat(*ys), -y_lim, y_lim)
+
     def _add_grip(self, nlp: _Transcription, xk) -> None:
         """Add, for the free arm after the start: the held stone's centre on the ice (height 0)
         and the handle frame level (its z axis vertical), so the gripper keeps the stone."""
@@ -808,8 +874,13 @@ class PushOptimizer:
             out = self._rigid(v3, a3, fdir, list(range(6)) + list(6 + rows))
             fx, fy, fz, mx, my, mz = ca.vertsplit(out[:6])
             arm_tau = out[6:]
-        wx, wy = wheel_forces(r.contacts_xy, fx, fy, mz)
         normal = wheel_loads(r.contacts_xy, fz, mx, my)
+        if self.options.wheels == "scrub":
+            wx, wy = scrubbing_wheel_forces(
+                r.contacts_xy, fx, fy, mz, normal, rate[2], r.friction_coefficient, sqrt=ca.sqrt
+            )
+        else:
+            wx, wy = wheel_forces(r.contacts_xy, fx, fy, mz)
         use = [
             (fa * fa + fb * fb - (grip * nz) ** 2) / f_ref**2
             for fa, fb, nz in zip(wx, wy, normal, strict=True)
@@ -859,6 +930,9 @@ class PushOptimizer:
             "ipopt.mu_init": 1e-5,
             "ipopt.constr_mult_init_max": 0.0,
         }
+        if self._curved:  # the S-curve start is only roughly right: Ipopt's own start
+            del opts["ipopt.mu_init"], opts["ipopt.constr_mult_init_max"]
+            opts["ipopt.max_iter"] = max(o.max_iter, CURVED_MAX_ITER)
         if warm:
             opts.update(
                 {
@@ -881,7 +955,7 @@ class PushOptimizer:
     def _pack(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return np.concatenate([np.hstack([x[:-1], u]).ravel(), x[-1]])
 
-    def _bounds(self, t_unit: float, spin: float = 0.0):
+    def _bounds(self, t_unit: float, spin: float = 0.0, turn: float = 0.0):
         r, n, nx, o = self.robot, self._n, self._nx, self.options
         lo = np.full((n + 1, nx), -np.inf)
         hi = np.full((n + 1, nx), np.inf)
@@ -896,6 +970,7 @@ class PushOptimizer:
             lo[0, STATE.wrist_q] = hi[0, STATE.wrist_q] = 0.0
             lo[0, STATE.wrist_dq] = hi[0, STATE.wrist_dq] = 0.0
             lo[-1, STATE.wrist_dq] = hi[-1, STATE.wrist_dq] = spin * t_unit
+            lo[-1, STATE.wrist_q] = hi[-1, STATE.wrist_q] = turn
             ulo[:, CONTROL.wrist_ddq] = -o.wrist_acceleration_max_rad_s2 * t_unit**2
         yaw = self.options.yaw_rate_max_rad_s * t_unit
         lo[:, STATE.theta_rate], hi[:, STATE.theta_rate] = -yaw, yaw
@@ -903,13 +978,29 @@ class PushOptimizer:
         lo[:, STATE.duration], hi[:, STATE.duration] = 0.1 / t_unit, 120.0 / t_unit
         # from rest at the start (the arm in the grasp) to the release state at unit speed
         lo[0, STATE.base] = hi[0, STATE.base] = 0.0
+        if self._curved:  # the start pose is free (the stone on the start line: _add_start)
+            lo[0, STATE.pose], hi[0, STATE.pose] = -np.inf, np.inf
+            lo[:, STATE.theta], hi[:, STATE.theta] = -_START_THETA_MAX, _START_THETA_MAX
         if self._free:
             lo[0, STATE.arm_q] = hi[0, STATE.arm_q] = r.grasp.arm_angles_rad
             lo[0, STATE.arm_dq] = hi[0, STATE.arm_dq] = 0.0
         lo[-1, STATE.base] = hi[-1, STATE.base] = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
         return self._pack(lo, ulo), self._pack(hi, -ulo)
 
-    def _initial_guess(self, d: float, u0: float, spin: float = 0.0) -> np.ndarray:
+    def release_turn(self, throw: Throw) -> float:
+        """The wrist's turn beta(T) [rad] at the release: the multiple of pi nearest to the turn
+        of a constant wrist acceleration over the cold start's push, omega0 T / 2. At a multiple
+        of pi the hand (two fingers, symmetric under a half turn) holds the handle as in the
+        grasp, its open fingers beside the handle, so the released stone leaves between them."""
+        if self._wrist is None or throw.spin == 0.0:
+            return 0.0
+        d, u0 = push_length_m(throw, self.sheet), throw.speed
+        duration = straight_push_duration(d, u0, self.options.time_weight) * d / u0
+        return math.pi * round(0.5 * throw.spin * duration / math.pi)
+
+    def _initial_guess(
+        self, d: float, u0: float, spin: float = 0.0, turn: float = 0.0
+    ) -> np.ndarray:
         """The straight push of least cost (see the module docstring), in the scaled variables."""
         n, nx = self._n, self._nx
         a_unit = u0 * u0 / d
@@ -929,11 +1020,44 @@ class PushOptimizer:
             x[:, STATE.arm_q] = self.robot.grasp.arm_angles_rad
         u = np.zeros((n, self._nu))
         u[:, CONTROL.along] = acc
-        if self._wrist is not None:  # the wrist at a constant acceleration to the spin
-            wrist_acc = spin * (d / u0) / tau
+        if self._wrist is not None:  # the cubic beta(t) from rest to (turn, spin) at the release
+            rate = spin * (d / u0)  # scaled: beta' d / U0
+            a2 = (3.0 * turn - rate * tau) / tau**2
+            a3 = (rate * tau - 2.0 * turn) / tau**3
             t = np.linspace(0.0, tau, n + 1)
-            x[:, STATE.wrist_q], x[:, STATE.wrist_dq] = 0.5 * wrist_acc * t * t, wrist_acc * t
-            u[:, CONTROL.wrist_ddq] = wrist_acc
+            x[:, STATE.wrist_q] = a2 * t**2 + a3 * t**3
+            x[:, STATE.wrist_dq] = 2.0 * a2 * t + 3.0 * a3 * t**2
+            u[:, CONTROL.wrist_ddq] = np.diff(x[:, STATE.wrist_dq]) / (tau / n)
+        return self._pack(x, u)
+
+    def _curve_guess(self, guess: np.ndarray, throw: Throw, origin: LineState, d: float):
+        """The straight guess moved to a start on the sheet: the base shifted along the sheet's
+        y (the stone stays on the start line) until its footprint and the stone are inside,
+        with 5 cm to spare, then an S-curve l(s) = l0 (1 - 3 sig^2 + 2 sig^3) onto the line,
+        heading along the path (no sideways slip)."""
+        r, o = self.robot, self.options
+        x, u = self._stage(guess)
+        c, sn = math.cos(throw.heading), math.sin(throw.heading)
+        corners = origin.y + sn * r.footprint_xy[:, 0] + c * r.footprint_xy[:, 1]
+        stone_y = origin.y + r.spec.handle_distance_m * sn
+        y_lim = self.sheet.half_width_m - o.side_clearance_m - 0.05
+        excess = max(
+            float(np.max(np.abs(corners))) - y_lim,
+            abs(stone_y) - (self.sheet.half_width_m - r.stone.radius_m - 0.05),
+            0.0,
+        )
+        shift = -math.copysign(excess, stone_y)
+        s0, l0 = shift * sn / d, shift * c / d
+        h = x[0, STATE.duration] / self._n
+        sig, rate = x[:, STATE.along].copy(), x[:, STATE.along_rate].copy()
+        dl = l0 * (-6.0 * sig + 6.0 * sig**2) / (1.0 - s0)
+        x[:, STATE.along] = s0 + (1.0 - s0) * sig
+        x[:, STATE.lateral] = l0 * (1.0 - 3.0 * sig**2 + 2.0 * sig**3)
+        x[:, STATE.along_rate] = (1.0 - s0) * rate
+        x[:, STATE.lateral_rate] = dl * x[:, STATE.along_rate]
+        x[:, STATE.theta] = np.arctan(dl)
+        x[:, STATE.theta_rate] = np.gradient(x[:, STATE.theta], h)
+        u[:, CONTROL.base] = np.diff(x[:, STATE.rate], axis=0) / h
         return self._pack(x, u)
 
     def solve(self, throw: Throw, warm_start: PushSolution | None = None) -> PushSolution:
@@ -952,18 +1076,23 @@ class PushOptimizer:
         if throw.speed < 0.05:
             raise InvalidParameter("throw.speed", throw.speed, ">= 0.05 m/s to plan a push")
         l_bh = self.robot.spec.handle_distance_m
-        start = start_line_state(throw, l_bh, self.sheet, self.robot.stone.radius_m)
+        if self._curved:  # the line's origin, wherever it lies; the start pose is optimised
+            start = line_origin(throw, l_bh, self.sheet)
+        else:
+            start = start_line_state(throw, l_bh, self.sheet, self.robot.stone.radius_m)
         end = throw_line_state(throw, l_bh)
         d, u0 = push_length_m(throw, self.sheet), throw.speed
         t_unit = d / u0
         spin = throw.spin if self._wrist is not None else 0.0
-        lbx, ubx = self._bounds(t_unit, spin)
+        turn = self.release_turn(throw)
+        lbx, ubx = self._bounds(t_unit, spin, turn)
         p = np.array([d, u0, throw.heading, start.y])
         args = dict(p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
         # fatrop's interior point has no warm-start option here: it always starts from the
         # straight-push guess, which is already close.
         if (
             warm_start is not None
+            and warm_start.nlp == self.name
             and warm_start._primal is not None
             and warm_start._primal.shape == lbx.shape
             and self.options.solver == "ipopt"
@@ -977,7 +1106,10 @@ class PushOptimizer:
             )
         else:
             solver = self._solver_cold
-            args.update(x0=self._initial_guess(d, u0, spin))
+            guess = self._initial_guess(d, u0, spin, turn)
+            if self._curved:
+                guess = self._curve_guess(guess, throw, start, d)
+            args.update(x0=guess)
         t0 = time.perf_counter()
         result = solver(**args)
         elapsed = time.perf_counter() - t0
@@ -1017,6 +1149,8 @@ class PushOptimizer:
             [a_unit * u[:, CONTROL.acceleration] @ rot.T, u[:, CONTROL.theta] / t_unit**2]
         )
         pose[-1] = [end.x, end.y, end.heading]  # the fixed end, without rounding
+        if self._curved:
+            start = LineState(float(pose[0, 0]), float(pose[0, 1]), float(pose[0, 2]), 0.0)
         grasp = self.robot.grasp.arm_angles_rad
         if self._free:
             arm_q = x[:, STATE.arm_q]
@@ -1043,6 +1177,7 @@ class PushOptimizer:
             throw_state=end,
             stats=stats,
             throw=throw,
+            nlp=self.name,
             _primal=w,
             _dual_g=np.array(result["lam_g"]).ravel(),
             _dual_x=np.array(result["lam_x"]).ravel(),

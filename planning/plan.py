@@ -31,6 +31,7 @@ the start (see :mod:`planning.feasibility`).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -58,7 +59,7 @@ from planning.retime import JointLimits, RetimedSegment, retime_path
 from planning.states import LineState, push_length_m
 from planning.wrist import WRIST_JOINT
 from robots.angles import q_from_angles, v_from_angle_rates
-from robots.errors import InvalidParameter, PlanningFailed
+from robots.errors import InfeasibleThrow, InvalidParameter, PlanningFailed
 from robots.ik import solve_handle_ik
 from robots.model import STONE_FRAME, build_arm_model
 from robots.params import PAPER_ROBOT, RobotSpec
@@ -75,12 +76,16 @@ __all__ = [
     "BRAKE_TRACTION_FRACTION",
     "RETRACT_LIFT_M",
     "ARM_ACCELERATION_LIMIT_RAD_S2",
+    "WRIST_FOLLOW_GAP_M",
 ]
 
 RETRACT_LIFT_M = 0.15
 """Height in [m] the hand lifts above the handle after the release."""
 ARM_ACCELERATION_LIMIT_RAD_S2 = 2.0
 """Joint acceleration limit in [rad/s^2] for the arm's retimed motions (an assumption)."""
+WRIST_FOLLOW_GAP_M = 0.15
+"""How far [m] the released stone glides ahead of the hand before a turning wrist slows: the
+open fingers keep turning with the handle until they are clear of it."""
 _BRAKE_KNOTS = 20
 _NEIGHBOUR_SCALES = np.array([1.0, 0.1])
 """Scales of the two numbers the scaled push problem depends on (:mod:`planning.optimize`):
@@ -290,9 +295,9 @@ class ThrowPlanner:
         self.robot = PlanningRobot(spec, stone)
         self.sheet, self.options = sheet, options
         self.optimizer = PushOptimizer(self.robot, sheet, options)
-        self._spin_optimizer: PushOptimizer | None = (
-            self.optimizer if options.arm == "wrist" else None
-        )
+        self._optimizers: dict[tuple[str, bool], PushOptimizer] = {
+            (options.arm, options.push == "curved"): self.optimizer
+        }
         self.limits = self.robot.limits
         self.arm = build_arm_model(spec, payload=None, geometry=False)
         self.arm_data = self.arm.model.createData()
@@ -304,9 +309,10 @@ class ThrowPlanner:
         self.memory = int(memory)
         self._solved: list[tuple[np.ndarray, PushSolution]] = []
 
-    def check(self, throw: Throw):
+    def check(self, throw: Throw, straight_start: bool = True):
         """:func:`planning.feasibility.check_throw` with the optimiser's traction margin and side
-        clearance (the wheel-speed limit exactly: see :mod:`planning.feasibility`).
+        clearance (the wheel-speed limit exactly: see :mod:`planning.feasibility`);
+        ``straight_start`` False for a curved push (its start is the optimiser's).
 
         Returns:
             The throw's :class:`~planning.feasibility.PushRequirements`.
@@ -323,42 +329,72 @@ class ThrowPlanner:
             margin=o.margin,
             side_clearance_m=o.side_clearance_m,
             wheel_speed_margin=0.0,
+            straight_start=straight_start,
         )
 
-    def optimizer_for(self, throw: Throw) -> PushOptimizer:
-        """The push optimiser for ``throw``: the planner's own, or for a throw with spin on a
-        planner with the arm fixed, the same NLP with the wrist turning (``arm="wrist"``, built
-        on first use, about two seconds).
+    def curves(self, throw: Throw) -> bool:
+        """Check ``throw`` and say whether its push curves: with ``options.push == "auto"``
+        (the default) a throw whose straight start (eq 31) puts the stone or the robot off the
+        sheet is pushed along a curve instead; ``"straight"`` never curves (the paper's push),
+        ``"curved"`` always does.
+
+        Raises:
+            InfeasibleThrow: for the first violated bound (of the curved push's conditions
+                where the straight start was the only one that failed).
+        """
+        push = self.options.push
+        if push == "curved":
+            self.check(throw, straight_start=False)
+            return True
+        try:
+            self.check(throw)
+        except InfeasibleThrow as e:
+            if push == "straight" or e.bound != "start_point_on_sheet":
+                raise
+            self.check(throw, straight_start=False)
+            return True
+        return False
+
+    def optimizer_for(self, throw: Throw, curved: bool | None = None) -> PushOptimizer:
+        """The push optimiser for ``throw``: the planner's own, or the same NLP with the wrist
+        turning (a throw with spin on a planner with the arm fixed, ``arm="wrist"``) or with the
+        push curved (``curved``; None: as the planner's options say), each built on first use
+        (about two seconds).
 
         Raises:
             InvalidParameter: for a throw with spin and ``options.arm == "free"`` (the free
                 arm's NLP does not fix the hand's yaw rate at the release).
         """
-        if throw.spin == 0.0 and self.options.arm != "wrist":
-            return self.optimizer
-        if self.options.arm == "free":
+        arm = self.options.arm
+        if throw.spin != 0.0 and arm == "fixed":
+            arm = "wrist"
+        if throw.spin != 0.0 and arm == "free":
             raise InvalidParameter(
                 "options.arm", "free", "'fixed' or 'wrist' to plan a throw with spin"
             )
-        if self._spin_optimizer is None:
-            wrist = dataclasses.replace(self.options, arm="wrist")
-            self._spin_optimizer = PushOptimizer(self.robot, self.sheet, wrist)
-        return self._spin_optimizer
+        curved = self.options.push == "curved" if curved is None else bool(curved)
+        key = (arm, curved)
+        if key not in self._optimizers:
+            push = "curved" if curved else "straight"
+            options = dataclasses.replace(self.options, arm=arm, push=push)
+            self._optimizers[key] = PushOptimizer(self.robot, self.sheet, options)
+        return self._optimizers[key]
 
     def _features(self, throw: Throw) -> np.ndarray:
         d, u0 = push_length_m(throw, self.sheet), throw.speed
         weight = np.log(self.options.time_weight * d * d / u0**4)
         share = u0 * u0 / (2.0 * d * self.optimizer.straight_accel_max_m_s2)
-        if self.optimizer_for(throw) is self.optimizer and self.options.arm != "wrist":
+        if throw.spin == 0.0 and self.options.arm != "wrist":
             return np.array([weight, share]) / _NEIGHBOUR_SCALES
         # the wrist's scaled end rate omega0 d / U0 is the third number of its NLP
         return np.array([weight, share, throw.spin * d / u0]) / np.r_[_NEIGHBOUR_SCALES, 0.1]
 
-    def nearest_solved(self, throw: Throw) -> PushSolution | None:
-        """The remembered push of the same NLP whose throw is nearest to ``throw`` (None if
-        none is)."""
+    def nearest_solved(self, throw: Throw, curved: bool | None = None) -> PushSolution | None:
+        """The remembered push of the same NLP (:meth:`optimizer_for`) whose throw is nearest
+        to ``throw`` (None if none is)."""
         z = self._features(throw)
-        same = [(f, push) for f, push in self._solved if f.shape == z.shape]
+        nlp = self.optimizer_for(throw, curved).name
+        same = [(f, push) for f, push in self._solved if push.nlp == nlp]
         if not same:
             return None
         distances = [float(np.sum((f - z) ** 2)) for f, _ in same]
@@ -371,26 +407,30 @@ class ThrowPlanner:
         del self._solved[: max(0, len(self._solved) - self.memory)]
 
     def solve_push(
-        self, throw: Throw, warm_start: ThrowPlan | PushSolution | None = None
+        self,
+        throw: Throw,
+        warm_start: ThrowPlan | PushSolution | None = None,
+        curved: bool | None = None,
     ) -> PushSolution:
         """Optimise the push of an accepted throw: warm, then cold, then from the neighbour.
 
         Args:
-            throw: A throw that passed :meth:`check`.
+            throw: A throw that passed :meth:`check` (or, curved, its curved conditions).
             warm_start: The solution to start from; None for the nearest remembered one.
+            curved: Whether the push curves (:meth:`curves`); None as the options say.
 
         Raises:
             PlanningFailed: if every start fails (the last solver statistics attached).
         """
         if isinstance(warm_start, ThrowPlan):
             warm_start = warm_start.push
-        nearest = self.nearest_solved(throw)
+        nearest = self.nearest_solved(throw, curved)
         first = warm_start if warm_start is not None else nearest
         starts: list[PushSolution | None] = [first, None] if first is not None else [None]
         if nearest is not None and nearest is not first:
             starts.append(nearest)
         failures: list[PlanningFailed] = []
-        optimizer = self.optimizer_for(throw)
+        optimizer = self.optimizer_for(throw, curved)
         for start in starts:
             try:
                 push = optimizer.solve(throw, warm_start=start)
@@ -422,8 +462,8 @@ class ThrowPlanner:
         ice the released stone glides on (kept with the plan and in its file)."""
         throw = require_throw(throw)
         ice = _ice_name(ice)
-        self.check(throw)
-        push = self.solve_push(throw, warm_start)
+        curved = self.curves(throw)
+        push = self.solve_push(throw, warm_start, curved)
         grasp = self.robot.grasp.arm_angles_rad
         push_seg = KnotSegment(
             "push",
@@ -455,42 +495,40 @@ class ThrowPlanner:
 
     def _brake_segment(self, push: PushSolution, throw: Throw) -> KnotSegment:
         """The braking after the release (module docstring): the base straight along phi0 at a
-        constant deceleration until it stops; the arm in the grasp, the wrist (turning at the
-        release spin) slowing at a constant rate to rest, within the braking if
-        ``ARM_ACCELERATION_LIMIT_RAD_S2`` allows, else at that limit with the base at rest
-        for the rest (one more knot)."""
+        constant deceleration until it stops; the arm in the grasp. A wrist turning at the
+        release spin keeps turning with the released stone until the stone is
+        ``WRIST_FOLLOW_GAP_M`` ahead of the hand (the fingers clear the turning handle), then
+        slows to rest at ``ARM_ACCELERATION_LIMIT_RAD_S2``, the base at rest meanwhile if it has
+        stopped. Knots: the braking's, and where the wrist starts slowing and stops; every
+        interval's accelerations are constant, so the knots integrate exactly."""
         u0, phi = throw.speed, throw.heading
         e = np.array([np.cos(phi), np.sin(phi)])
-        t_stop = u0 / self._brake_rate
-        tb = np.linspace(0.0, t_stop, _BRAKE_KNOTS + 1)
+        brake = self._brake_rate
+        t_stop = u0 / brake
+        knots = np.linspace(0.0, t_stop, _BRAKE_KNOTS + 1)
         spin = float(push.arm_dq[-1, WRIST_JOINT])
-        t_wrist = abs(spin) / ARM_ACCELERATION_LIMIT_RAD_S2
-        if t_wrist > t_stop:
-            tb = np.r_[tb, t_wrist]
-        moving = tb <= t_stop
-        run = np.minimum(tb, t_stop)
-        s = u0 * run - 0.5 * self._brake_rate * run**2
-        end_pose = push.base_pose[-1]
-        pose = np.column_stack([end_pose[:2] + np.outer(s, e), np.full(tb.size, end_pose[2])])
-        speed = np.where(moving, u0 - self._brake_rate * run, 0.0)
-        rate = np.column_stack([np.outer(speed, e), np.zeros(tb.size)])
-        acc = np.zeros((tb.size - 1, 3))
-        acc[:_BRAKE_KNOTS, :2] = -self._brake_rate * e
-        arm = np.tile(push.arm_q[-1], (tb.size, 1))
-        arm_rate, arm_acc = np.zeros_like(arm), np.zeros((tb.size - 1, 6))
+        slow, t_follow, t_turned = 0.0, 0.0, 0.0
         if spin != 0.0:
-            slow = -spin / tb[-1]
-            arm[:, WRIST_JOINT] += spin * tb + 0.5 * slow * tb**2
-            arm_rate[:, WRIST_JOINT] = spin + slow * tb
-            arm_acc[:, WRIST_JOINT] = slow
-        return KnotSegment(
-            "brake",
-            float(push.t[-1]) + tb,
-            np.hstack([pose, arm]),
-            np.hstack([rate, arm_rate]),
-            np.hstack([acc, arm_acc]),
-            held=False,
-        )
+            glide = self.robot.stone.deceleration_m_s2
+            t_follow = math.sqrt(2.0 * WRIST_FOLLOW_GAP_M / (brake - glide))
+            t_turned = t_follow + abs(spin) / ARM_ACCELERATION_LIMIT_RAD_S2
+            knots = np.unique(np.r_[knots, t_follow, t_turned])
+            slow = -math.copysign(ARM_ACCELERATION_LIMIT_RAD_S2, spin)
+        mid = 0.5 * (knots[1:] + knots[:-1])
+        acc = np.zeros((mid.size, 9))
+        acc[:, :2] = np.where(mid[:, None] < t_stop, -brake * e, 0.0)
+        if spin != 0.0:
+            acc[:, 3 + WRIST_JOINT] = np.where((mid > t_follow) & (mid < t_turned), slow, 0.0)
+        pos = np.zeros((knots.size, 9))
+        rate = np.zeros((knots.size, 9))
+        pos[0] = np.r_[push.base_pose[-1], push.arm_q[-1]]
+        rate[0, :2] = u0 * e
+        rate[0, 3 + WRIST_JOINT] = spin
+        for k, h in enumerate(np.diff(knots)):
+            pos[k + 1] = pos[k] + rate[k] * h + 0.5 * acc[k] * h * h
+            rate[k + 1] = rate[k] + acc[k] * h
+        rate[-1] = 0.0  # at rest (the integration leaves round-off)
+        return KnotSegment("brake", float(push.t[-1]) + knots, pos, rate, acc, held=False)
 
     def _trajectory(self, parts: Sequence[Segment], push: PushSolution, throw: Throw) -> Trajectory:
         times, poses, rates, qs, dqs = [], [], [], [], []

@@ -30,6 +30,20 @@ one its most loaded wheel allows: a plan's traction ratio is the largest of the 
 With every ratio <= 1, sum_i |f_i| <= mu sum_i N_i = F_m_h follows, so the total stays within
 the traction limit too.
 
+Scrubbing. A skid-steer base has no steered wheels: when it yaws at psi' with its centre
+moving along its heading, wheel i (at x_i ahead of the centre) slides sideways at
+u_i = v_lat + psi' x_i, and the ice's friction on that slide acts against it. curlbot models it
+as regularised Coulomb friction,
+
+    s_i = -mu N_i u_i / sqrt(u_i^2 + v_s^2),    v_s = ``SCRUB_SLIP_M_S``,
+
+(an assumption: rubber on ice builds its sideways friction over a slip speed of this order;
+at u_i = v_s the wheel already uses 71 % of its grip sideways). The scrub forces are imposed by
+the motion; the wheels' other forces are the least-norm split of what remains of the base's
+force, (Fx, Fy - sum s_i, Mz - sum x_i s_i), so each wheel carries its split plus (0, s_i) and
+the yawing base pays both for the turn and against the scrub (:func:`scrubbing_wheel_forces`).
+With psi' = 0 and no sideways slide nothing changes.
+
 :func:`translation_wrench` is the support wrench in closed form when the base translates without
 turning (the arm held still): what the feasibility check and the braking use.
 """
@@ -44,6 +58,8 @@ import numpy as np
 from sim.params import GRAVITY
 
 __all__ = [
+    "SCRUB_SLIP_M_S",
+    "scrubbing_wheel_forces",
     "wheel_forces",
     "wheel_force_sum",
     "wheel_loads",
@@ -51,6 +67,45 @@ __all__ = [
     "friction_coefficient",
     "translation_wrench",
 ]
+
+
+SCRUB_SLIP_M_S = 0.05
+"""v_s [m/s] of the scrub friction (module docstring, "Scrubbing")."""
+
+
+def scrubbing_wheel_forces(
+    contacts_xy: np.ndarray,
+    fx,
+    fy,
+    mz,
+    loads: Sequence[Any],
+    yaw_rate,
+    mu: float,
+    lateral_speed=0.0,
+    sqrt: Callable = np.sqrt,
+) -> tuple[list, list]:
+    """The wheels' forces (x parts, y parts, base axes) with the scrub of a yawing base: each
+    wheel's scrub friction plus the least-norm split of the rest (module docstring).
+
+    Args:
+        contacts_xy: (4, 2) wheel contact points in the base frame [m].
+        fx: The base's force along its x axis [N] (numpy arrays or CasADi expressions).
+        fy: Its force along its y axis [N].
+        mz: Its yaw moment [N m].
+        loads: The four wheel loads N_i [N] (:func:`wheel_loads`).
+        yaw_rate: The base's yaw rate psi' [rad/s].
+        mu: The wheels' friction coefficient.
+        lateral_speed: The base centre's sideways speed [m/s] (0 when it rolls without it).
+        sqrt: The square root to use (``casadi.sqrt`` for expressions).
+    """
+    slip = [lateral_speed + yaw_rate * float(x) for x, _ in contacts_xy]
+    scrub = [
+        -mu * n * u / sqrt(u * u + SCRUB_SLIP_M_S**2) for u, n in zip(slip, loads, strict=True)
+    ]
+    rest_y = fy - sum(scrub)
+    rest_mz = mz - sum(float(x) * si for (x, _), si in zip(contacts_xy, scrub, strict=True))
+    wx, wy = wheel_forces(contacts_xy, fx, rest_y, rest_mz)
+    return wx, [w + si for w, si in zip(wy, scrub, strict=True)]
 
 
 def wheel_forces(contacts_xy: np.ndarray, fx, fy, mz) -> tuple[list, list]:
@@ -123,6 +178,8 @@ def wheel_traction_ratios(
     mu: float,
     eps: float = 0.0,
     sqrt: Callable = np.sqrt,
+    yaw_rate=None,
+    lateral_speed=0.0,
 ) -> list:
     """|f_i| / (mu N_i) for the four wheels: the share of its grip each wheel's split force uses.
 
@@ -133,10 +190,18 @@ def wheel_traction_ratios(
         mu: The wheels' friction coefficient (:func:`friction_coefficient`).
         eps: Added under each force norm [N^2], as for :func:`wheel_force_sum`.
         sqrt: The square root to use (``casadi.sqrt`` for expressions).
+        yaw_rate: The base's yaw rate [rad/s] to count the wheels' scrub (module docstring);
+            None for the split alone.
+        lateral_speed: The base centre's sideways speed [m/s], with ``yaw_rate``.
     """
     fx, fy, fz, mx, my, mz = wrench
-    wx, wy = wheel_forces(contacts_xy, fx, fy, mz)
     loads = wheel_loads(contacts_xy, fz, mx, my)
+    if yaw_rate is None:
+        wx, wy = wheel_forces(contacts_xy, fx, fy, mz)
+    else:
+        wx, wy = scrubbing_wheel_forces(
+            contacts_xy, fx, fy, mz, loads, yaw_rate, mu, lateral_speed, sqrt
+        )
     return [sqrt(a * a + b * b + eps) / (mu * n) for a, b, n in zip(wx, wy, loads, strict=True)]
 
 

@@ -83,7 +83,6 @@ def test_warm_resolve_reaches_the_cold_solution(planner, plans):
     "throw, bound",
     [
         (Throw(3.3, 0.0, 2.8, 0.0), "wheel_speed"),
-        (Throw(3.3, 0.0, 1.0, 0.5), "start_point_on_sheet"),
         (Throw(3.3, 0.75, 1.0, 0.0), "throw_point_on_sheet"),
     ],
 )
@@ -92,6 +91,16 @@ def test_infeasible_throws_raise_with_the_bound(planner, throw, bound):
     with pytest.raises(InfeasibleThrow) as e:
         planner.plan(throw)
     assert e.value.bound == bound
+
+
+def test_a_straight_start_off_the_sheet_is_refused_by_the_papers_push():
+    """With ``push="straight"`` (eq 31 only) a throw whose straight start is off the sheet is
+    refused as start_point_on_sheet; the default planner curves its push instead (see
+    tests/planning/test_curved_push.py)."""
+    straight = ThrowPlanner(options=OptimizerOptions(push="straight"), memory=0)
+    with pytest.raises(InfeasibleThrow) as e:
+        straight.plan(Throw(3.3, 0.0, 1.0, 0.5))
+    assert e.value.bound == "start_point_on_sheet"
 
 
 def test_traction_limit_raises_traction(planner):

@@ -153,9 +153,12 @@ def test_the_named_hard_throws_reach_their_limits(cold_plans, sample):
     }
     for name in ("wheel-speed sliver", "at the wheel-speed limit"):
         assert 0.999 < checks[name].wheel_speed_ratio <= 1.0 + RATIO_TOL
+    # within 1e-3 of the knots' 0.999: the scrub of the push's small yaw varies within an
+    # interval (6e-4 above the knots' value here), which the margin covers
     assert checks["at the traction bound, 0.8 m push"].traction_ratio == pytest.approx(
-        0.999, abs=1e-4
+        0.999, abs=1e-3
     )
+    assert checks["at the traction bound, 0.8 m push"].traction_ratio <= 1.0
     for name, check in checks.items():
         if name.startswith("footprint"):
             assert check.footprint_margin_m == pytest.approx(1e-3, abs=1e-6), name

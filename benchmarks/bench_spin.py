@@ -1,0 +1,206 @@
+"""Planning throws with spin: the push with the wrist turning, cold and warm, beside the fixed arm.
+
+One run measures, side by side (the machine is shared and noisy; compare within a run):
+
+* build time of the push optimiser with the wrist turning (``arm="wrist"``) beside the fixed
+  arm's (both Ipopt, the chosen configuration, cold and warm solvers);
+* 1,000 random throws (fixed seed: release x0 in [1.2, 3.3] m, |y0| <= 0.6 m, U0 in
+  [0.3, 2.7] m/s, |phi0| <= 0.15 rad, omega0 in [-0.8, 0.8] rad/s), each through the planner's
+  feasibility check; the refused ones counted by bound (every refusal names one);
+* every accepted throw planned cold (``ThrowPlanner(memory=0)``): success rate, the failures
+  named, median and p90 solve time and iterations; each plan densely checked (200 samples per
+  segment): the largest limit ratio, the largest release spin error;
+* the same throws without spin through the fixed arm's NLP, cold, in the same run;
+* the same throws planned in sequence warm, each from the nearest throw solved before it;
+* a grid of 6 speeds x 5 release y x 4 headings x 5 spins in [-0.8, 0.8] from the throw line,
+  the accepted throws solved in order, each warm from the one before.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from planning.optimize import PushOptimizer
+from planning.plan import ThrowPlanner
+from robots.errors import InfeasibleThrow, PlanningFailed
+from sim.throw import Throw
+
+SEED = 2027
+N_THROWS = 1000
+SPIN_MAX = 0.8
+
+
+def random_throws(n: int = N_THROWS, seed: int = SEED) -> list[Throw]:
+    rng = np.random.default_rng(seed)
+    x0, y0 = rng.uniform(1.2, 3.3, n), rng.uniform(-0.6, 0.6, n)
+    speed, heading = rng.uniform(0.3, 2.7, n), rng.uniform(-0.15, 0.15, n)
+    spin = rng.uniform(-SPIN_MAX, SPIN_MAX, n)
+    return [Throw(*row) for row in zip(x0, y0, speed, heading, spin, strict=True)]
+
+
+def grid_throws() -> list[Throw]:
+    speeds, ys = np.linspace(0.5, 2.5, 6), np.linspace(-0.4, 0.4, 5)
+    headings, spins = np.linspace(-0.08, 0.08, 4), np.linspace(-SPIN_MAX, SPIN_MAX, 5)
+    return [Throw(3.3, y, u, h, w) for u in speeds for y in ys for h in headings for w in spins]
+
+
+def _line(name: str, times, iters, ok: int, n: int) -> None:
+    times, iters = np.asarray(times), np.asarray(iters)
+    print(
+        f"  {name:<34s} median {1e3 * np.median(times):6.1f} ms"
+        f"   p90 {1e3 * np.percentile(times, 90):6.1f} ms   max {1e3 * np.max(times):6.1f} ms"
+        f"   iterations {np.median(iters):3.0f} (p90 {np.percentile(iters, 90):3.0f}, "
+        f"max {np.max(iters):3.0f})   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
+    )
+
+
+def _builds(planner: ThrowPlanner) -> PushOptimizer:
+    """Build the wrist's NLP and the fixed arm's again, alternately, best of 3 each."""
+    wrist_opts = dataclasses.replace(planner.options, arm="wrist")
+    times: dict[str, list[float]] = {"wrist": [], "fixed": []}
+    wrist = None
+    for _ in range(3):
+        for arm, opts in (("wrist", wrist_opts), ("fixed", planner.options)):
+            opt = PushOptimizer(planner.robot, planner.sheet, opts)
+            times[arm].append(opt.build_time_s)
+            wrist = opt if arm == "wrist" else wrist
+    best_w, best_f = min(times["wrist"]), min(times["fixed"])
+    print(
+        f"build (best of 3, alternated): wrist turning {best_w:.2f} s, arm fixed {best_f:.2f} s "
+        f"(ratio {best_w / best_f:.2f}); N = {planner.options.n_knots}"
+    )
+    assert wrist is not None
+    return wrist
+
+
+def _accepted(planner: ThrowPlanner, throws) -> list[Throw]:
+    refused: collections.Counter[str] = collections.Counter()
+    accepted = []
+    for throw in throws:
+        try:
+            planner.check(throw)
+        except InfeasibleThrow as e:
+            refused[e.bound] += 1
+            continue
+        accepted.append(throw)
+    print(
+        f"{len(throws)} random throws with spin (seed {SEED}): {len(accepted)} accepted; "
+        f"refused by bound: {dict(refused)} (every refusal classified: "
+        f"{sum(refused.values()) + len(accepted) == len(throws)})"
+    )
+    return accepted
+
+
+def _cold(planner: ThrowPlanner, accepted) -> None:
+    times, iters, failures, worst, spin_err = [], [], [], 0.0, 0.0
+    for throw in accepted:
+        try:
+            plan = planner.plan(throw)
+        except PlanningFailed as e:
+            failures.append((throw, str(e)))
+            continue
+        times.append(plan.solver.solve_time_s)
+        iters.append(plan.solver.iterations)
+        check = plan.check(samples_per_segment=200)
+        worst = max(worst, check.max_ratio)
+        spin_err = max(spin_err, check.release_spin_error_rad_s)
+    n = len(accepted)
+    print("cold solves with the wrist turning (from the straight push, the wrist's ramp):")
+    _line("cold, wrist turning", times, iters, n - len(failures), n)
+    for throw, reason in failures:
+        print(f"    failed: {throw}: {reason}")
+    print(
+        f"  dense check of the {n - len(failures)} plans: largest limit ratio {worst:.6f}, "
+        f"largest release spin error {spin_err:.2e} rad/s"
+    )
+    fixed_times, fixed_iters, fixed_ok = [], [], 0
+    for throw in accepted:
+        try:
+            push = planner.optimizer.solve(dataclasses.replace(throw, spin=0.0))
+        except PlanningFailed:
+            continue
+        fixed_ok += 1
+        fixed_times.append(push.stats.solve_time_s)
+        fixed_iters.append(push.stats.iterations)
+    _line("cold, the same without spin, fixed", fixed_times, fixed_iters, fixed_ok, n)
+    print(f"  median ratio wrist / fixed: {np.median(times) / np.median(fixed_times):.2f}")
+
+
+def _warm(planner: ThrowPlanner, accepted) -> None:
+    warm = ThrowPlanner.__new__(ThrowPlanner)
+    warm.__dict__.update(planner.__dict__)
+    warm.memory, warm._solved = N_THROWS, []
+    times, iters, fail, n = [], [], [], 0
+    for throw in accepted:
+        nearest = warm.nearest_solved(throw)
+        if nearest is None:
+            warm.solve_push(throw)
+            continue
+        n += 1
+        try:
+            push = warm.optimizer_for(throw).solve(throw, warm_start=nearest)
+        except PlanningFailed:
+            fail.append(throw)
+            warm.solve_push(throw, warm_start=None)
+            continue
+        warm._remember(throw, push)
+        times.append(push.stats.solve_time_s)
+        iters.append(push.stats.iterations)
+    print("warm solves, each from the nearest throw with spin solved before it:")
+    _line("warm (nearest neighbour)", times, iters, n - len(fail), n)
+    for throw in fail:
+        print(f"    warm start failed (fell back to cold): {throw}")
+
+
+def _grid(planner: ThrowPlanner, wrist: PushOptimizer) -> None:
+    grid, refused = [], collections.Counter()
+    for throw in grid_throws():
+        try:
+            planner.check(throw)
+        except InfeasibleThrow as e:
+            refused[e.bound] += 1
+            continue
+        grid.append(throw)
+    times, iters, ok, previous = [], [], 0, None
+    for throw in grid:
+        try:
+            push = wrist.solve(throw, warm_start=previous)
+        except PlanningFailed:
+            previous = None
+            continue
+        ok += 1
+        if previous is not None:
+            times.append(push.stats.solve_time_s)
+            iters.append(push.stats.iterations)
+        previous = push
+    print(
+        f"grid of {len(grid_throws())} throws (spins {-SPIN_MAX:g} to {SPIN_MAX:g} rad/s): "
+        f"{len(grid)} accepted, refused {dict(refused)}; each warm from the one before:"
+    )
+    _line("warm (previous grid point)", times, iters, ok, len(grid))
+
+
+def main() -> None:
+    t0 = time.perf_counter()
+    planner = ThrowPlanner(memory=0)
+    print(f"planner built in {time.perf_counter() - t0:.2f} s")
+    wrist = _builds(planner)
+    planner._spin_optimizer = wrist
+    accepted = _accepted(planner, random_throws())
+    _cold(planner, accepted)
+    _warm(planner, accepted)
+    _grid(planner, wrist)
+    limit = planner.limits.spin_limit_rad_s
+    print(
+        f"total {time.perf_counter() - t0:.0f} s; the wrist's speed limit "
+        f"{limit:.4f} rad/s ({math.degrees(limit):.0f} deg/s)"
+    )
+
+
+if __name__ == "__main__":
+    main()
