@@ -395,7 +395,7 @@ class Sweep:
             nqx, nqy = np.take(nx, q), np.take(ny, q)
             gap = np.take(offset, q) - (nqx * x + nqy * y)
             slope = -(nqx * vx + nqy * vy)
-            return [_Plane(gap, slope, nqx, nqy)]
+            return _Plane(gap, slope, nqx, nqy), _no_more_planes
 
         def straight_of(q, x, y, ux, uy):
             nqx, nqy = np.take(nx, q), np.take(ny, q)
@@ -492,7 +492,14 @@ class Sweep:
             now = _Plane(
                 length - distance, (rx * vx + ry * vy) / length, -rx / length, -ry / length
             )
-            return [now, _ahead(rx, ry, vx, vy, length, distance)]
+
+            def ahead(keep: NDArray | None) -> list[_Plane]:
+                parts = [rx, ry, vx, vy, length]
+                if keep is not None:
+                    parts = [np.compress(keep, a) for a in parts]
+                return [_ahead(parts[0], parts[1], parts[2], parts[3], parts[4], distance)]
+
+            return now, ahead
 
         def straight_of(q, x, y, ux, uy):
             rx, ry = x - np.take(px, q), y - np.take(py, q)
@@ -670,6 +677,15 @@ def _straight_search(
         found[act[rows]] = launch.rest[rows] - glide._time_to_rest(speed)
 
 
+_MorePlanes = Callable[[NDArray | None], list[_Plane]]
+"""Further lower bounds of a search's gap, for a mask of its searches (None: all of them)."""
+
+
+def _no_more_planes(keep: NDArray | None) -> list[_Plane]:
+    """No further lower bounds of a gap (a line's distance is its own bound)."""
+    return []
+
+
 def _plane_steps(
     glide: FreeGlide,
     launch: _Launch,
@@ -704,7 +720,7 @@ def _single_search(
     rows: NDArray,
     pieces: _Pieces,
     candidate: NDArray,
-    target: tuple[Callable[..., list[_Plane]], Callable[..., NDArray]],
+    target: tuple[Callable[..., tuple[_Plane, _MorePlanes]], Callable[..., NDArray]],
     what: str,
 ) -> NDArray:
     """Conservative advancement on the speed of one moving stone (module docstring): the
@@ -715,9 +731,11 @@ def _single_search(
     ``target`` is (``gap_of``, ``straight_of``). ``gap_of(q, x, y, vx, vy)`` returns, for the
     searches ``q`` at their stone's position (x, y) [m] and velocity (vx, vy) [m/s], the gap
     (:class:`_Plane`: a line, or the separating line of a stone at rest; module docstring),
-    and possibly more lower bounds of it, each of which also proves the stretch before its
-    first root free of contact. ``straight_of(q, x, y, ux, uy)`` returns the path length [m]
-    to the first contact along the straight line in the unit direction (ux, uy), inf if none:
+    and a function of a mask of those searches (None: all) that gives more lower bounds of
+    the gap there, each of which also proves the stretch before its first root free of
+    contact (asked only for the searches that go on). ``straight_of(q, x, y, ux, uy)``
+    returns the path length [m] to the first contact along the straight line in the unit
+    direction (ux, uy), inf if none:
     a stone whose spin has stopped (or never had one) goes straight to rest, so its search
     ends there in closed form (the path length to the speed at which it happens, the inverse
     of the closed-form ``S``).
@@ -744,8 +762,8 @@ def _single_search(
             return found
         x, y, vx, vy = state if state else glide._at_speed(launch, u)
         state = ()
-        planes = gap_of(act, x, y, vx, vy)
-        gap, slope = planes[0].gap, planes[0].slope
+        first, more = gap_of(act, x, y, vx, vy)
+        gap, slope = first.gap, first.slope
         closing = (gap <= CONTACT_TOL_M) & (slope < -CLOSING_TOL_M_S)
         if closing.any():
             found[act[closing]] = launch.rest[closing] - glide._time_to_rest(u[closing])
@@ -762,8 +780,10 @@ def _single_search(
             left = ~closing
             act, u, ever, ux, uy = (np.compress(left, a) for a in (act, u, ever, ux, uy))
             grid, launch = np.compress(left, grid, axis=0), launch.take(left)
-            planes = [_Plane(*(np.compress(left, a) for a in plane)) for plane in planes]
+            planes = [_Plane(*(np.compress(left, a) for a in first)), *more(left)]
             closing = np.zeros(act.size, dtype=bool)
+        else:
+            planes = [first, *more(None)]
         step = _plane_steps(glide, launch, u, (ux, uy), ever, planes)
         # The true speed after the step is at most u - f(u) h (f grows as the stone slows), so
         # this speed is reached no later than the safe time.

@@ -120,20 +120,18 @@ def _horner(x: NDArray, coefficients: NDArray) -> NDArray:
 
 def _powers_sum(x: NDArray, *series: NDArray) -> list[NDArray]:
     """``sum_n s[n] x**n`` for each of the ``series`` (16 coefficients each) at ``x`` (1-D,
-    0 <= x < 0.1): the powers ``x**1 .. x**15`` by doubling (x**(n + m) = x**m x**n for the
-    next n of them), summed against all the series in one product (a few array operations
-    whatever the number of terms; the terms fall by a factor of 10 or more, so each sum is
+    0 <= x < 0.1), by Estrin's scheme for all of them at once: pairs ``s[2i] + s[2i+1] x``,
+    then pairs of those with ``x**2``, ``x**4`` and ``x**8`` (a few array operations whatever
+    the number of terms; each element's value is its own arithmetic, so it does not depend
+    on the array it is computed in; the terms fall by a factor of 10 or more, so each sum is
     good to about one unit of rounding)."""
-    top = _SERIES_TERMS - 1
-    powers = np.empty((top, x.size))
-    powers[0] = x
-    done = 1
-    while done < top:
-        more = min(done, top - done)
-        np.multiply(powers[:more], powers[done - 1], out=powers[done : done + more])
-        done += more
-    tails = np.stack([c[1:] for c in series]) @ powers
-    return [c[0] + tails[n] for n, c in enumerate(series)]
+    coefficients = np.stack(series)
+    value = coefficients[:, 0::2, None] + coefficients[:, 1::2, None] * x
+    power = x
+    while value.shape[1] > 1:
+        power = power * power
+        value = value[:, 0::2] + value[:, 1::2] * power
+    return list(value[:, 0])
 
 
 def _series_or_direct(x: NDArray, coefficients: NDArray, direct) -> NDArray:
@@ -235,10 +233,18 @@ class _Laws:
         m, n = _series_pair(x, _M_SERIES, _N_SERIES, _mn_direct)
         return v * v * (v * n + self.b * m) / (self.g * big_a)
 
+    @functools.cached_property
+    def time_at_v_min(self) -> float:
+        """``T(v_min)`` [s] (the spin decay's part below ``v_min`` for every speed above it)."""
+        return float(self.time(np.array([self.v_min]))[0])
+
     def spin_decay(self, v: NDArray) -> NDArray:
         vm, big_a = self.v_min, self.big_a
-        low = np.minimum(v, vm)
-        out = (self.q / vm) * self.time(low)
+        # q T(min(v, v_min)) / v_min, with T(v_min) once for the speeds above it.
+        out = np.full(v.shape, (self.q / vm) * self.time_at_v_min)
+        slow = v < vm
+        if slow.any():
+            out[slow] = (self.q / vm) * self.time(v[slow])
         above = v > vm
         if above.any():
             va = v[above]
