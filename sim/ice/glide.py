@@ -126,6 +126,14 @@ def _powers_sum(x: NDArray, *series: NDArray) -> list[NDArray]:
     on the array it is computed in; the terms fall by a factor of 10 or more, so each sum is
     good to about one unit of rounding)."""
     coefficients = np.stack(series)
+    where = np.flatnonzero(x)
+    if where.size < x.size // 2:
+        # Mostly x = 0 (a glide's rest): there every sum is its first coefficient, as the
+        # scheme gives it exactly.
+        out = [np.full(x.size, c[0]) for c in series]
+        for full, part in zip(out, _powers_sum(np.take(x, where), *series), strict=True):
+            np.put(full, where, part)
+        return out
     value = coefficients[:, 0::2, None] + coefficients[:, 1::2, None] * x
     power = x
     while value.shape[1] > 1:
