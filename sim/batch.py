@@ -634,6 +634,53 @@ def _log_integral(u: NDArray, a: float, b: float, c: float) -> NDArray:
     return first - (inner * np.log(inner) - inner)
 
 
+_GRID_SEARCH_STEPS = 16
+"""Steps after the touch :func:`_stepped_centres` looks through for the stepped stones' overlap:
+their offsets from the exact glides are under a millimetre, which 16 steps close at 6 cm/s."""
+
+
+def _stepped_centres(
+    p: NDArray,
+    v: NDArray,
+    w: NDArray,
+    clock: NDArray,
+    pairs: tuple[NDArray, NDArray, NDArray, NDArray],
+    grid: _ContactGrid,
+    distance: float,
+) -> tuple[NDArray, NDArray]:
+    """Where a simulator stepping by ``grid.step`` from clock 0 has the B pairs touching now
+    (``pairs``: their lanes' first indices, their rows and stones i, j) when it finds their
+    contact: (B, 2, 2) the stones' centres [m] at the first step time at or after the lanes'
+    ``clock`` [s] at which they are at most ``distance`` [m] apart, and (B,) whether there is
+    one within :data:`_GRID_SEARCH_STEPS` steps (else the centres of the last step looked at).
+
+    The centres are the stones' free glides from now (``dynamics.advance``; nothing is moved),
+    each moved by its stepped glide's offset (:func:`stepped_offset_m`) while it is on its first
+    glide (``launch``; after an impact the offset is not followed): a stepped stone trails its
+    exact glide, so its contact may begin a step or more after the first step time."""
+    first, lane, i, j = pairs
+    t = clock[lane]
+    ahead = np.maximum(np.ceil(t / grid.step) * grid.step - t, 0.0)
+    both = (lane[:, None], np.stack([i, j], axis=1))
+    launch = grid.launch[first[:, None], both[1]]
+    known = np.all(np.isfinite(launch), axis=-1)
+    launch = np.where(known[..., None], launch, 0.0)
+    found = np.zeros(lane.size, dtype=bool)
+    centres = np.zeros((lane.size, 2, 2))
+    for _ in range(_GRID_SEARCH_STEPS):
+        todo = np.flatnonzero(~found)
+        duration = np.repeat(ahead[todo, None], 2, axis=1)
+        q, u, _ = grid.dynamics.advance(p[both][todo], v[both][todo], w[both][todo], duration)
+        offset = stepped_offset_m(grid.step, launch[todo], u, grid.ice)
+        centres[todo] = q + np.where(known[todo, :, None], offset, 0.0)
+        gap = centres[todo, 1] - centres[todo, 0]
+        found[todo] = np.hypot(gap[:, 0], gap[:, 1]) <= distance
+        ahead[todo] += grid.step
+        if np.all(found):
+            break
+    return centres, found
+
+
 def _grid_normals(
     p: NDArray,
     v: NDArray,
@@ -645,32 +692,21 @@ def _grid_normals(
     grid: _ContactGrid,
 ) -> tuple[NDArray, NDArray]:
     """The normals (B, 2) and closing normal speeds (B,) [m/s] of B isolated pairs touching
-    now (``pairs``: their lanes' first indices, their rows and stones i, j) as a simulator
-    stepping by ``grid.step`` from clock 0 finds them: at the first step time
-    ``t_g = ceil(t / step) step`` at or after the lanes' ``clock`` t [s], along the line of
-    centres of the stones' stepped positions there. Those are the states of their free glides
-    from now at t_g (``dynamics.advance``; nothing is moved), each moved by its stepped glide's
-    offset (:func:`stepped_offset_m`) while it is on its first glide (``launch``; after an
-    impact the offset is not followed). The impact itself stays at t, from the velocities now
-    (a stepped simulator's are those after its step's friction: at most two steps of the glide
-    later).
+    now at the lanes' ``clock`` t (``pairs``: their lanes' first indices, their rows and stones
+    i, j) as a simulator stepping by ``grid.step`` from clock 0 takes them: along the line of
+    centres where it finds the contact (:func:`_stepped_centres`: the first step time at or after
+    t at which its stones overlap). The impact itself stays at t, from the velocities now (a
+    stepped simulator's are those after its step's friction: a step or two of the glide later).
 
     A pair keeps its ``exact`` normal (the line of centres now) where the step's normal would
-    not do as an impact at t: where the pair does not close along it (a graze already past its
-    nearest point at t_g, which a stepped simulator finds separating, or not at all) or where
-    the impact along it would leave the touching pair closing along ``exact``.
+    not do as an impact at t: where the stepped stones do not overlap within the steps looked
+    at, or the pair does not close along it (a graze past its nearest point by the step, which
+    a stepped simulator finds separating or misses), or where the impact along it would leave
+    the touching pair closing along ``exact``.
     """
-    first, lane, i, j = pairs
-    t = clock[lane]
-    ahead = np.maximum(np.ceil(t / grid.step) * grid.step - t, 0.0)
-    both = (lane[:, None], np.stack([i, j], axis=1))
-    dt = np.repeat(ahead[:, None], 2, axis=1)
-    q, u, _ = grid.dynamics.advance(p[both], v[both], w[both], dt)
-    launch = grid.launch[first[:, None], both[1]]
-    known = np.all(np.isfinite(launch), axis=-1)
-    offset = stepped_offset_m(grid.step, np.where(known[..., None], launch, 0.0), u, grid.ice)
-    q += np.where(known[..., None], offset, 0.0)
-    normal = q[:, 1] - q[:, 0]
+    _, lane, i, j = pairs
+    centres, found = _stepped_centres(p, v, w, clock, pairs, grid, 2.0 * stone.radius_m)
+    normal = centres[:, 1] - centres[:, 0]
     normal /= np.hypot(normal[:, 0], normal[:, 1])[:, None]
     closing = v[lane, i] - v[lane, j]
     along = closing[:, 0] * normal[:, 0] + closing[:, 1] * normal[:, 1]
@@ -680,7 +716,7 @@ def _grid_normals(
     )  # fmt: skip
     still = after_i - after_j
     parts = still[:, 0] * exact[:, 0] + still[:, 1] * exact[:, 1] <= 0.0
-    keep = (along > 0.0) & parts & np.all(np.isfinite(normal), axis=1)
+    keep = found & (along > 0.0) & parts & np.all(np.isfinite(normal), axis=1)
     exact_speed = closing[:, 0] * exact[:, 0] + closing[:, 1] * exact[:, 1]
     return np.where(keep[:, None], normal, exact), np.where(keep, along, exact_speed)
 

@@ -388,10 +388,10 @@ def test_fast_mode_misses_no_contact_on_random_shots_among_8_stones(normal):
     assert fig["of them first contacts"] == 0 and fig["of them first contacts (fast)"] == 0
     assert fig["of them first contacts (gap)"] == 0
     assert fig["of them first contacts (fast, gap)"] == 0
-    # Measured on these shots: one or two shots whose contact sets differ (a chain after a thin
-    # hit; with the exact normal it has the fast mode's contacts once the stepped mode's step is
-    # 0.25 ms); one or two stones in play in one mode only, in shots with the same contacts in
-    # both (a line between its rests).
+    # Measured on these shots, with either normal: one shot whose contact sets differ (a chain
+    # after a thin hit; with the exact normal it has the fast mode's contacts once the stepped
+    # mode's step is 0.25 ms); one stone in play in one mode only, in a shot with the same
+    # contacts in both (a line between its rests).
     assert fig["shots whose contacts differ"] <= 4
     if normal == "exact":
         assert fig["differing shots, stepped at 0.25 ms: as fast"] >= 1
@@ -399,9 +399,10 @@ def test_fast_mode_misses_no_contact_on_random_shots_among_8_stones(normal):
     # Free glides: within the largest gap of the benchmark's (measured up to 6.7 mm here).
     n, median, _, largest = fig["rest gaps [m], no contact"]
     assert n > 10 and median < 4e-3 and largest < GLIDE_GAP_M
-    # One contact: millimetres as a rule (median 1.0 mm exact, 1.7 mm with DC3's normal); thin
-    # hits part by up to 15 cm, as DC3's outcome of a thin hit depends on where in a step the
-    # stones first overlap and on its float32 drift along the path before.
+    # One contact: millimetres as a rule (median 1.0 mm exact, 0.9 mm with DC3's normal); thin
+    # hits part by up to 15 cm with the exact normal, as DC3's outcome of a thin hit depends on
+    # where in a step the stones first overlap, and by up to 8 cm with DC3's, as it also depends
+    # on DC3's float32 rounding of the path before.
     n, median, _, _ = fig["rest gaps [m], one contact"]
     assert n > 50 and median < 3e-3
 
