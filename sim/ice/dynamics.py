@@ -151,18 +151,17 @@ def _step(gap: NDArray, slope: NDArray, bounds: Bounds) -> NDArray:
     least ``_SEPARATING_STEP_S``.
     """
     touching = gap <= CONTACT_TOL_M
+    any_touching = touching.any()
     out = np.zeros(gap.shape)
     for bound, longest in bounds:
-        # A bound <= 0 keeps a level or separating gap open for as long as it holds.
-        apart = np.where(
-            bound > 0.0, 2.0 * np.maximum(slope, 0.0) / np.maximum(bound, 1e-300), np.inf
-        )
-        apart = np.where((bound <= 0.0) & (slope < 0.0), 0.0, apart)
-        step = np.where(
-            touching,
-            np.maximum(apart, _SEPARATING_STEP_S),
-            _safe_step(np.maximum(gap, CONTACT_TOL_M), slope, bound),
-        )
+        step = _safe_step(np.maximum(gap, CONTACT_TOL_M), slope, bound)
+        if any_touching:
+            # A bound <= 0 keeps a level or separating gap open for as long as it holds.
+            apart = np.where(
+                bound > 0.0, 2.0 * np.maximum(slope, 0.0) / np.maximum(bound, 1e-300), np.inf
+            )
+            apart = np.where((bound <= 0.0) & (slope < 0.0), 0.0, apart)
+            step = np.where(touching, np.maximum(apart, _SEPARATING_STEP_S), step)
         out = np.maximum(out, np.minimum(step, longest))
     return out
 

@@ -118,23 +118,40 @@ def _horner(x: NDArray, coefficients: NDArray) -> NDArray:
     return out
 
 
-def _powers_sum(x: NDArray, *series: NDArray) -> list[NDArray]:
-    """``sum_n s[n] x**n`` for each of the ``series`` (16 coefficients each) at ``x`` (1-D,
-    0 <= x < 0.1), by Estrin's scheme for all of them at once: pairs ``s[2i] + s[2i+1] x``,
-    then pairs of those with ``x**2``, ``x**4`` and ``x**8`` (a few array operations whatever
-    the number of terms; each element's value is its own arithmetic, so it does not depend
-    on the array it is computed in; the terms fall by a factor of 10 or more, so each sum is
-    good to about one unit of rounding)."""
+class _Estrin(NamedTuple):
+    """Series of 16 coefficients each, split for Estrin's scheme (:func:`_powers_sum`): the
+    first coefficients (n,), the even and the odd ones (n, 8, 1)."""
+
+    lead: NDArray
+    even: NDArray
+    odd: NDArray
+
+
+def _estrin(*series: NDArray) -> _Estrin:
     coefficients = np.stack(series)
+    return _Estrin(
+        coefficients[:, 0].copy(),
+        np.ascontiguousarray(coefficients[:, 0::2, None]),
+        np.ascontiguousarray(coefficients[:, 1::2, None]),
+    )
+
+
+def _powers_sum(x: NDArray, series: _Estrin) -> list[NDArray]:
+    """``sum_n s[n] x**n`` for each of the ``series`` at ``x`` (1-D, 0 <= x < 0.1), by
+    Estrin's scheme for all of them at once: pairs ``s[2i] + s[2i+1] x``, then pairs of
+    those with ``x**2``, ``x**4`` and ``x**8`` (a few array operations whatever the number of
+    terms; each element's value is its own arithmetic, so it does not depend on the array
+    it is computed in; the terms fall by a factor of 10 or more, so each sum is good to
+    about one unit of rounding)."""
     where = np.flatnonzero(x)
     if where.size < x.size // 2:
         # Mostly x = 0 (a glide's rest): there every sum is its first coefficient, as the
         # scheme gives it exactly.
-        out = [np.full(x.size, c[0]) for c in series]
-        for full, part in zip(out, _powers_sum(np.take(x, where), *series), strict=True):
+        out = [np.full(x.size, c) for c in series.lead]
+        for full, part in zip(out, _powers_sum(np.take(x, where), series), strict=True):
             np.put(full, where, part)
         return out
-    value = coefficients[:, 0::2, None] + coefficients[:, 1::2, None] * x
+    value = series.even + series.odd * x
     power = x
     while value.shape[1] > 1:
         power = power * power
@@ -156,25 +173,29 @@ def _series_or_direct(x: NDArray, coefficients: NDArray, direct) -> NDArray:
     return direct(x)
 
 
-def _series_pair(x: NDArray, first: NDArray, second: NDArray, direct) -> tuple[NDArray, NDArray]:
+def _series_pair(x: NDArray, pair: _Estrin, direct) -> tuple[NDArray, NDArray]:
     """Two of :func:`_k`, :func:`_m`, :func:`_n` at once (the same values): ``direct(x)``
-    (both, sharing one logarithm) for ``x >= 0.1``, the series ``first`` and ``second`` below
+    (both, sharing one logarithm) for ``x >= 0.1``, the two series of ``pair`` below
     (:func:`_powers_sum`)."""
     small = x < _SERIES_BELOW
     if not small.any():
         return direct(x)
     flat = x.ravel()
     if small.all():
-        a, b = _powers_sum(flat, first, second)
+        a, b = _powers_sum(flat, pair)
         return a.reshape(x.shape), b.reshape(x.shape)
     # The direct form everywhere (the series' arguments moved to 1, where it is finite),
     # then the series where it belongs.
     a, b = direct(np.where(small, 1.0, x))
     where = np.flatnonzero(small)
-    low_a, low_b = _powers_sum(flat[where], first, second)
+    low_a, low_b = _powers_sum(np.take(flat, where), pair)
     np.put(a, where, low_a)
     np.put(b, where, low_b)
     return a, b
+
+
+_KM_ESTRIN = _estrin(_K_SERIES, _M_SERIES)
+_MN_ESTRIN = _estrin(_M_SERIES, _N_SERIES)
 
 
 def _km_direct(z: NDArray) -> tuple[NDArray, NDArray]:
@@ -230,7 +251,7 @@ class _Laws:
             return v / (self.g * self.c)
         big_a = self.big_a
         x = (self.c / big_a) * v
-        k, m = _series_pair(x, _K_SERIES, _M_SERIES, _km_direct)
+        k, m = _series_pair(x, _KM_ESTRIN, _km_direct)
         return v * (v * m + self.b * k) / (self.g * big_a)
 
     def distance(self, v: NDArray) -> NDArray:
@@ -238,7 +259,7 @@ class _Laws:
             return v * v / (2.0 * self.g * self.c)
         big_a = self.big_a
         x = (self.c / big_a) * v
-        m, n = _series_pair(x, _M_SERIES, _N_SERIES, _mn_direct)
+        m, n = _series_pair(x, _MN_ESTRIN, _mn_direct)
         return v * v * (v * n + self.b * m) / (self.g * big_a)
 
     @functools.cached_property
@@ -958,7 +979,8 @@ class FreeGlide:
         turn = np.where(spins, np.clip(1.5 * yaw * closing, 1e-4, 0.5), 0.0)
         beta = np.arctan2(side, cosine)
         end = beta + turn
-        cos_low = np.where((beta <= np.pi) & (end >= np.pi), -1.0, np.minimum(cosine, np.cos(end)))
+        # beta <= pi always (arctan2): the turn crosses pi where it ends beyond it.
+        cos_low = np.where(end >= np.pi, -1.0, np.minimum(cosine, np.cos(end)))
         half = -0.5 * np.pi
         sin_low = np.where((beta <= half) & (end >= half), -1.0, np.minimum(side, np.sin(end)))
         along = np.where(cos_low >= 0.0, least, most) * cos_low
