@@ -714,11 +714,13 @@ def benchmark_gaps(n=400, seed=STUDY_SEED):
     """The benchmark shots: the draws among ``n`` shots at a study layout (:func:`study_shots`)
     taken on an empty sheet, and ``n`` shots at one resting stone in or near the house (draws
     and hits, 20 per stone); the rest gaps [m] between the modes of the stones in play in both,
-    by name: ``"free glides"``; for the fast mode with DC3's contact normal (its default) and
-    with the exact one (``contact_grid_s=None``, names ending ``", exact normal"``), the stones
-    of the shots with the one contact in both modes, against the stepped mode (``"one
-    contact"``) and against it in double precision (``"..., float64"``). Also the shots (vx,
-    vy, ccw, stone) of the ten largest one-contact gaps of the exact normal, and of DC3's."""
+    by name: ``"free glides"``; for the fast mode with DC3's contact normal (its default,
+    ``"dc3"``) and with the exact one (``contact_grid_s=None``, ``"exact"``), the stones of the
+    shots with the one contact in both modes, against the stepped mode (DC3's float32) and, as
+    ``"..., vs float64 stepped"``, against it in double precision; and ``"stepped float32 vs
+    float64"``, the stepped mode against itself in double precision (the stones of the shots
+    with the one contact in all three). Also the shots (vx, vy, ccw, stone) of the ten largest
+    one-contact gaps with the exact normal, and with DC3's."""
     rng = np.random.default_rng(seed)
     vx, vy, ccw, hit = study_shots(rng, study_layout(rng), 2 * n)
     vx, vy, ccw = vx[~hit][:n], vy[~hit][:n], ccw[~hit][:n]
@@ -726,26 +728,35 @@ def benchmark_gaps(n=400, seed=STUDY_SEED):
     fast = simulate_shots(vx, vy, ccw, mode="fast")
     both = stepped.in_play[:, 0] & fast.in_play[:, 0]
     gaps = {"free glides": [np.hypot(*(stepped.positions - fast.positions)[both, 0].T)]}
-    worst: dict[str, list] = {"": [], ", exact normal": []}
+    gaps["stepped float32 vs float64"] = []
+    worst: dict[str, list] = {"dc3": [], "exact": []}
     for _ in range(n // 20):
         stone = np.array([[rng.uniform(-1.6, 1.6), rng.uniform(35.0, 40.2)]])
         vx, vy, ccw, _ = study_shots(rng, stone, 20)
         stepped = simulate_shots(vx, vy, ccw, stone, contacts=True)
-        fine = simulate_shots(vx, vy, ccw, stone, dtype=np.float64)
-        for name, grid in (("", DT), (", exact normal", None)):
+        fine = simulate_shots(vx, vy, ccw, stone, dtype=np.float64, contacts=True)
+        for name, grid in (("dc3", DT), ("exact", None)):
             fast = simulate_shots(
                 vx, vy, ccw, stone, mode="fast", contacts=True, contact_grid_s=grid
             )
             one = stepped.contacts.touched[:, 0] & fast.contacts.touched[:, 0]
             keep = one[:, None] & stepped.in_play & fast.in_play
             gap = np.hypot(*(stepped.positions - fast.positions).transpose(2, 0, 1))
-            gaps.setdefault("one contact" + name, []).append(gap[keep])
-            double = np.hypot(*(fine.positions - fast.positions).transpose(2, 0, 1))[keep]
-            gaps.setdefault("one contact, float64" + name, []).append(double)
+            gaps.setdefault(name, []).append(gap[keep])
+            one = fine.contacts.touched[:, 0] & fast.contacts.touched[:, 0]
+            keep64 = one[:, None] & fine.in_play & fast.in_play
+            double = np.hypot(*(fine.positions - fast.positions).transpose(2, 0, 1))[keep64]
+            gaps.setdefault(name + ", vs float64 stepped", []).append(double)
+            if name == "exact":
+                own = np.hypot(*(fine.positions - stepped.positions).transpose(2, 0, 1))
+                gaps["stepped float32 vs float64"].append(own[keep & keep64])
             largest = np.where(keep, gap, 0.0).max(axis=1)
             worst[name] += [(largest[q], vx[q], vy[q], ccw[q], stone) for q in range(len(vx))]
-    tops = [[w[1:] for w in sorted(worst[name], key=lambda w: -w[0])[:10]] for name in worst]
-    return {name: np.concatenate(parts) for name, parts in gaps.items()}, tops[1], tops[0]
+    tops = {
+        name: [w[1:] for w in sorted(found, key=lambda w: -w[0])[:10]]
+        for name, found in worst.items()
+    }
+    return {name: np.concatenate(parts) for name, parts in gaps.items()}, tops["exact"], tops["dc3"]
 
 
 def converging(shots, steps=(1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5), grid=False):
