@@ -514,22 +514,25 @@ class Sweep:
         horizon = np.minimum(np.take(launch.rest, i), np.take(launch.rest, j))
 
         def gap_at(rows: NDArray, t: NDArray) -> tuple[NDArray, NDArray, Bounds]:
-            ri, rj = np.take(i, rows), np.take(j, rows)
-            sign_i, sign_j = np.take(launch.sign, ri), np.take(launch.sign, rj)
+            # Both stones of every pair in one array (i first): one call of each glide step.
+            count = rows.size
+            both = np.concatenate([np.take(i, rows), np.take(j, rows)])
+            sign = np.take(launch.sign, both)
             if not t.any():  # the first step starts from the launch states themselves
                 first = (launch.x, launch.y, launch.speed, launch.c0, launch.s0)
-                xi, yi, si, ci, oi = (np.take(a, ri) for a in first)
-                xj, yj, sj, cj, oj = (np.take(a, rj) for a in first)
-                vxi, vyi, vxj, vyj = si * ci, si * oi, sj * cj, sj * oj
+                x, y, s, c, o = (np.take(a, both) for a in first)
+                vx, vy = s * c, s * o
             else:
-                ai, aj = launch.take(ri), launch.take(rj)
-                si, sj = glide._end_speed(ai, t), glide._end_speed(aj, t)
-                xi, yi, vxi, vyi = glide._at_speed(ai, si)
-                xj, yj, vxj, vyj = glide._at_speed(aj, sj)
+                at = launch.take(both)
+                s = glide._end_speed(at, np.concatenate([t, t]))
+                x, y, vx, vy = glide._at_speed(at, s)
+            xi, yi, vxi, vyi, si, sign_i = (a[:count] for a in (x, y, vx, vy, s, sign))
+            xj, yj, vxj, vyj, sj, sign_j = (a[count:] for a in (x, y, vx, vy, s, sign))
             rx, ry, dx, dy = xj - xi, yj - yi, vxj - vxi, vyj - vyi
             length = np.hypot(rx, ry)
             slope = (rx * dx + ry * dy) / length
-            ever = glide._acceleration_bound(si) + glide._acceleration_bound(sj)
+            bound = glide._acceleration_bound(s)
+            ever = bound[:count] + bound[count:]
             # The directed bounds of both stones along the line between them (unit e from i
             # to j): the gap's second derivative is e . a_j - e . a_i.
             ex, ey = rx / length, ry / length
@@ -538,14 +541,16 @@ class Sweep:
             side_i = sign_i * (ex * vyi - ey * vxi) / safe_i
             side_j = -sign_j * (ex * vyj - ey * vxj) / safe_j
             estimate = _closing_time(length - distance, slope)
-            bi, cap_i = glide._approach_bound(
-                safe_i, (ex * vxi + ey * vyi) / safe_i, side_i, sign_i, estimate
+            directed, caps = glide._approach_bound(
+                np.concatenate([safe_i, safe_j]),
+                np.concatenate([(ex * vxi + ey * vyi) / safe_i, -(ex * vxj + ey * vyj) / safe_j]),
+                np.concatenate([side_i, side_j]),
+                sign,
+                np.concatenate([estimate, estimate]),
             )
-            bj, cap_j = glide._approach_bound(
-                safe_j, -(ex * vxj + ey * vyj) / safe_j, side_j, sign_j, estimate
-            )
-            cap = np.minimum(cap_i, cap_j)
-            return length - distance, slope, [(ever, np.full(length.shape, np.inf)), (bi + bj, cap)]
+            cap = np.minimum(caps[:count], caps[count:])
+            joint = directed[:count] + directed[count:]
+            return length - distance, slope, [(ever, np.full(length.shape, np.inf)), (joint, cap)]
 
         return _advance_roots(gap_at, horizon, "contact search")
 
