@@ -1,9 +1,11 @@
-"""Best-shot search: the throw (y0, U0, phi0) that scores most against a layout.
+"""Best-shot search: the throw (y0, U0, phi0, omega0) that scores most against a layout.
 
 The search runs the exact batch simulator (:func:`sim.simulate_batch`) over a coarse grid of
 throws and then refines the best candidates by a shrinking random search, all in a few numpy
-calls. Each throw is parameterised by its release y0, the y it aims at on the tee line, and its
-speed, which covers draws, guards and hits alike.
+calls. Each throw is parameterised by its release y0, the y it aims at on the tee line, its
+speed and its spin, which covers draws, guards, hits and (on a curling ice) come-arounds alike.
+The spins searched are ``SearchOptions.spins`` (default 0 only); the robot gives at most its
+wrist's speed (:func:`planning.feasibility.feasible_mask` checks it).
 
 The end's score is an integer, so the search ranks candidates by
 
@@ -33,6 +35,7 @@ from planning.feasibility import RobotLimits, feasible_mask, paper_robot_limits
 from robots._validate import non_negative
 from robots.errors import InfeasibleThrow, InvalidParameter, ResourceLimitExceeded
 from sim.batch import BATCH_MEMORY_LIMIT_MB, batch_memory_mb, simulate_batch, throws_within
+from sim.ice.params import IceModel, get_ice
 from sim.params import (
     MAX_SPEED_M_S,
     PAPER_SHEET,
@@ -44,7 +47,7 @@ from sim.params import (
     require_stone,
 )
 from sim.scoring import check_teams, counting_stones, signed_scores
-from sim.throw import Throw
+from sim.throw import MAX_SPIN_RAD_S, Throw
 
 __all__ = ["SearchOptions", "DEFAULT_SEARCH", "Candidate", "BestShot", "best_shot"]
 
@@ -99,6 +102,9 @@ class SearchOptions:
             that needs more raises ResourceLimitExceeded before it starts.
         memory_limit_mb: Bound on the memory of one batch of throws [MB]; the candidates are
             simulated in batches that keep to it (see sim.batch.simulate_batch).
+        spins: The release spins omega0 of the coarse grid [rad/s] (1 to 64, each within
+            MAX_SPIN_RAD_S); with more than one, the refinement searches the spin between the
+            smallest and the largest too.
 
     Raises:
         InvalidParameter: A setting out of its range or of the wrong type.
@@ -117,8 +123,17 @@ class SearchOptions:
     margin_weight: float = 1e-2
     max_throws: int = DEFAULT_MAX_THROWS
     memory_limit_mb: float = BATCH_MEMORY_LIMIT_MB
+    spins: tuple[float, ...] = (0.0,)
 
     def __post_init__(self) -> None:
+        spins = self.spins
+        if isinstance(spins, str) or not isinstance(spins, Sequence) or not 1 <= len(spins) <= 64:
+            raise InvalidParameter("spins", _brief(spins), "1 to 64 spins [rad/s]")
+        values = tuple(real(f"spins[{q}]", w) for q, w in enumerate(spins))
+        for q, w in enumerate(values):
+            if abs(w) > MAX_SPIN_RAD_S:
+                raise InvalidParameter(f"spins[{q}]", w, f"|spin| <= {MAX_SPIN_RAD_S:g} rad/s")
+        object.__setattr__(self, "spins", tuple(sorted(set(values))))
         pair = self.speed_range_m_s
         if isinstance(pair, str) or not isinstance(pair, Sequence) or len(pair) != 2:
             raise InvalidParameter("speed_range_m_s", pair, "a pair (min, max) of speeds [m/s]")
@@ -168,7 +183,8 @@ class SearchOptions:
         samples = self.samples if self.noisy else 1
         n_y, n_aim, n_u = self.grid
         candidates = (
-            n_y * n_aim * n_u + self.refine_rounds * self.refine_keep * self.refine_children
+            n_y * n_aim * n_u * len(self.spins)
+            + self.refine_rounds * self.refine_keep * self.refine_children
         )
         return candidates * samples + self.refine_keep
 
@@ -219,6 +235,8 @@ class _Problem(NamedTuple):
     noise: np.ndarray  # (S, 2) speed and heading offsets; one zero row without noise
     robot: RobotLimits | None
     per_call: int  # throws one batch may take within the memory bound
+    ice: IceModel | None = None
+    clearance: tuple[float, float] = (0.0, 0.0)  # feasible_mask's margin and side clearance
 
 
 def _layout(layout: object) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -254,12 +272,12 @@ def _margin(final_xy, in_play, teams, sheet: Sheet, stone: Stone) -> np.ndarray:
     return np.clip(d_opp - d_own, -sheet.house_radius_m, sheet.house_radius_m)
 
 
-def _throws(params: np.ndarray, problem: _Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(y0, speed, heading) arrays from (y0, aim_y, speed) rows."""
+def _throws(params: np.ndarray, problem: _Problem) -> tuple[np.ndarray, ...]:
+    """(y0, speed, heading, spin) arrays from (y0, aim_y, speed, spin) rows."""
     sheet = problem.sheet
-    y0, aim_y, speed = params.T
+    y0, aim_y, speed, spin = params.T
     heading = np.arctan2(aim_y - y0, sheet.house_center_m - sheet.throw_line_m)
-    return y0, speed, heading
+    return y0, speed, heading, spin
 
 
 def _search_bytes(k: int) -> int:
@@ -283,7 +301,7 @@ def _evaluate(params: np.ndarray, problem: _Problem) -> tuple[np.ndarray, np.nda
 def _evaluate_part(
     params: np.ndarray, problem: _Problem
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    y0, speed, heading = _throws(params, problem)
+    y0, speed, heading, spin = _throws(params, problem)
     noise = problem.noise
     s = len(noise)
     u = np.clip(speed[:, None] + noise[None, :, 0], 0.0, MAX_SPEED_M_S).ravel()
@@ -295,6 +313,8 @@ def _evaluate_part(
         problem.layout,
         problem.sheet,
         problem.stone,
+        spin=np.repeat(spin, s),
+        ice=problem.ice,
         memory_limit_mb=problem.options.memory_limit_mb,
     )
     scores = signed_scores(out.final_xy, out.in_play, problem.teams, problem.sheet, problem.stone)
@@ -304,13 +324,17 @@ def _evaluate_part(
     objective = expected + problem.options.margin_weight * margin.mean(axis=1)
     if problem.robot is not None:
         x0 = problem.sheet.throw_line_m
-        ok = feasible_mask(x0, y0, speed, heading, problem.robot, problem.sheet, problem.stone)
+        kept, side = problem.clearance
+        ok = feasible_mask(
+            x0, y0, speed, heading, problem.robot, problem.sheet, problem.stone,
+            margin=kept, side_clearance_m=side, wheel_speed_margin=0.0, spin=spin,
+        )  # fmt: skip
         objective = np.where(ok, objective, -np.inf)
     return scores[:, 0], expected, objective
 
 
 def _nominal_scores(params: np.ndarray, problem: _Problem) -> np.ndarray:
-    y0, speed, heading = _throws(params, problem)
+    y0, speed, heading, spin = _throws(params, problem)
     out = simulate_batch(
         y0,
         speed,
@@ -318,6 +342,8 @@ def _nominal_scores(params: np.ndarray, problem: _Problem) -> np.ndarray:
         problem.layout,
         problem.sheet,
         problem.stone,
+        spin=spin,
+        ice=problem.ice,
         memory_limit_mb=problem.options.memory_limit_mb,
     )
     return signed_scores(out.final_xy, out.in_play, problem.teams, problem.sheet, problem.stone)
@@ -335,6 +361,9 @@ def best_shot(
     robot: RobotLimits | None | str = "paper",
     sheet: Sheet = PAPER_SHEET,
     stone: Stone = PAPER_STONE,
+    ice: IceModel | str | None = None,
+    robot_margin: float = 0.0,
+    side_clearance_m: float = 0.0,
 ) -> BestShot:
     """Find the throw that maximises the (expected) score for the team about to throw.
 
@@ -348,6 +377,12 @@ def best_shot(
             None to search every throw regardless of the robot.
         sheet: Sheet parameters.
         stone: Stone parameters.
+        ice: The ice the stones glide on (an ice model or its name, :func:`sim.ice.get_ice`);
+            None for the paper's.
+        robot_margin: The relative margin kept from the robot's traction (and spin) limits,
+            as :func:`planning.feasibility.feasible_mask` takes it (the planner keeps
+            ``OptimizerOptions.margin``); the wheel-speed limit is kept exactly.
+        side_clearance_m: The distance [m] the robot's footprint keeps from the side lines.
 
     Returns:
         BestShot with the best throw, its nominal score (the end's score if it stopped after
@@ -361,7 +396,12 @@ def best_shot(
             (raised before anything is simulated).
         InfeasibleThrow: no throw of the search range passes the robot's conditions.
     """
-    problem, rng = _search_problem(layout, options, robot, sheet, stone)
+    problem, rng = _search_problem(layout, options, robot, sheet, stone, ice)
+    clearance = (
+        non_negative("robot_margin", real("robot_margin", robot_margin)),
+        non_negative("side_clearance_m", real("side_clearance_m", side_clearance_m)),
+    )
+    problem = problem._replace(clearance=clearance)
     pool, expected, objective, evaluated = _search(problem, rng)
     order = np.argsort(-objective, kind="stable")[: max(options.refine_keep, 1)]
     order = order[np.isfinite(objective[order])]
@@ -371,12 +411,17 @@ def best_shot(
         )
     best = pool[order]
     nominal = _nominal_scores(best, problem)
-    y0, speed, heading = _throws(best, problem)
+    y0, speed, heading, spin = _throws(best, problem)
     candidates = []
     seen = set()
     for k in range(len(best)):
-        throw = Throw(sheet.throw_line_m, float(y0[k]), float(speed[k]), float(heading[k]))
-        key = (round(throw.y0, 4), round(throw.speed, 4), round(throw.heading, 5))
+        throw = Throw(
+            sheet.throw_line_m, float(y0[k]), float(speed[k]), float(heading[k]), float(spin[k])
+        )
+        key = (
+            round(throw.y0, 4), round(throw.speed, 4), round(throw.heading, 5),
+            round(throw.spin, 4),
+        )  # fmt: skip
         if key in seen:
             continue
         seen.add(key)
@@ -387,7 +432,7 @@ def best_shot(
     return BestShot(top.throw, top.score, top.expected_score, tuple(candidates[1:]), evaluated)
 
 
-def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone):
+def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone, ice=None):
     """best_shot's arguments checked and bounded: the problem to evaluate and the search's
     random generator (seeded; the noise draws are its first numbers)."""
     if not isinstance(options, SearchOptions):
@@ -435,13 +480,14 @@ def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone):
         noise *= [options.speed_noise_m_s, options.heading_noise_rad]
     else:
         noise = np.zeros((1, 2))
-    return _Problem(xy, teams, sheet, stone, options, noise, robot, per_call), rng
+    model = None if ice is None else get_ice(ice) if isinstance(ice, str) else ice
+    return _Problem(xy, teams, sheet, stone, options, noise, robot, per_call, model), rng
 
 
 def _search(problem: _Problem, rng: np.random.Generator):
     """The grid, then ``refine_rounds`` rounds of children around the best parents with halving
-    steps; returns the pool of (y0, aim, U0) rows, their expected scores and objectives, and the
-    count of throws simulated."""
+    steps; returns the pool of (y0, aim, U0, omega0) rows, their expected scores and objectives,
+    and the count of throws simulated."""
     options, sheet, stone = problem.options, problem.sheet, problem.stone
     y_lim = options.y0_limit_m
     if y_lim is None:
@@ -449,27 +495,33 @@ def _search(problem: _Problem, rng: np.random.Generator):
     aim_lim = sheet.half_width_m
     low, high = options.speed_range_m_s
     n_y, n_aim, n_u = options.grid
+    spins = np.array(options.spins)
     pool = np.stack(
         np.meshgrid(
             np.linspace(-y_lim, y_lim, n_y),
             np.linspace(-aim_lim, aim_lim, n_aim),
             np.linspace(low, high, n_u),
+            spins,
             indexing="ij",
         ),
         axis=-1,
-    ).reshape(-1, 3)
-    bounds_lo = np.array([-y_lim, -aim_lim, low])
-    bounds_hi = np.array([y_lim, aim_lim, high])
-    step = (bounds_hi - bounds_lo) / np.maximum(np.array(options.grid) - 1, 1)
+    ).reshape(-1, 4)
+    bounds_lo = np.array([-y_lim, -aim_lim, low, spins[0]])
+    bounds_hi = np.array([y_lim, aim_lim, high, spins[-1]])
+    sides = np.array([*options.grid, len(spins)])
+    step = (bounds_hi - bounds_lo) / np.maximum(sides - 1, 1)
     _, expected, objective = _evaluate(pool, problem)
     evaluated = len(pool) * len(problem.noise)
     for _ in range(options.refine_rounds):
         keep = np.argsort(-objective, kind="stable")[: options.refine_keep]
         parents = pool[keep]
-        children = parents[:, None, :] + step * rng.standard_normal(
-            (len(parents), options.refine_children, 3)
-        )
-        children = np.clip(children.reshape(-1, 3), bounds_lo, bounds_hi)
+        shape = (len(parents), options.refine_children)
+        offsets = np.zeros((*shape, 4))
+        offsets[..., :3] = rng.standard_normal((*shape, 3))
+        if len(spins) > 1:  # drawn after the rest: one spin searches as before it was added
+            offsets[..., 3] = rng.standard_normal(shape)
+        children = parents[:, None, :] + step * offsets
+        children = np.clip(children.reshape(-1, 4), bounds_lo, bounds_hi)
         _, e_child, o_child = _evaluate(children, problem)
         evaluated += len(children) * len(problem.noise)
         pool = np.vstack([parents, children])

@@ -111,6 +111,10 @@ def band_torque_n_m(speed, spin, stone: Stone) -> np.ndarray:
         e, k = ellipe(m), ellipk(np.minimum(m, 1.0 - 1e-16))
         f = (2.0 / np.pi) * (e + (e - k) * (1.0 - x) / (2.0 * x))
     f = np.where(np.abs(x - 1.0) < 1e-9, 2.0 / np.pi, f)
+    # slow turning: the closed form cancels (e - k ~ x); its series x/2 + x^3/16 + 3 x^5/128
+    # is exact to 1e-16 there
+    small = np.where(x < 1e-2, x, 0.0)
+    f = np.where(x < 1e-2, small / 2.0 + small**3 / 16.0 + 3.0 * small**5 / 128.0, f)
     f = np.where(np.isinf(x), 1.0, np.where(rim > 0.0, f, 0.0))
     return -stone.friction_force_n * b * np.sign(s) * f
 

@@ -9,6 +9,7 @@ from typing import Any
 from planning.best import BestShot, SearchOptions, best_shot
 from planning.commands._args import add_stones, check_stones, real
 from planning.commands._progress import progress
+from planning.commands.plan import PLAN_ICES
 
 NAME = "best"
 HELP = "find the throw that scores most against a layout (TEAM own or opp)"
@@ -16,7 +17,8 @@ HELP = "find the throw that scores most against a layout (TEAM own or opp)"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add ``curlbot best``'s options to ``p``: the layout (``--stone``), the execution noise
-    (``--speed-noise``, ``--heading-noise``, ``--samples``), ``--seed`` and ``--any-throw``."""
+    (``--speed-noise``, ``--heading-noise``, ``--samples``), ``--seed``, ``--any-throw``, the
+    spins searched (``--spins``) and ``--ice``."""
     add_stones(p, "a resting stone")
     p.add_argument(
         "--speed-noise",
@@ -39,6 +41,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="search every throw, not only those the paper's robot can make",
     )
+    p.add_argument(
+        "--spins",
+        type=_spins,
+        default=(0.0,),
+        metavar="W1,W2,...",
+        help="release spins [rad/s] to search, ccw > 0, e.g. --spins=-0.6,0,0.6 (default 0; "
+        "the robot gives |W| <= 0.837)",
+    )
+    p.add_argument(
+        "--ice",
+        choices=PLAN_ICES,
+        default="paper",
+        help="the ice the stones glide on (default %(default)s; paper_curl curls)",
+    )
+
+
+def _spins(text: str) -> tuple[float, ...]:
+    """``--spins``: comma-separated finite numbers."""
+    parts = [part for part in text.split(",") if part.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError(f"expected comma-separated spins, got {text!r}")
+    return tuple(real(part) for part in parts)
 
 
 @dataclass(frozen=True)
@@ -73,7 +97,7 @@ class BestResult:
         b, t = self.best, self.best.throw
         return (
             f"best throw: y0 = {t.y0:.4f} m, U0 = {t.speed:.4f} m/s, "
-            f"phi0 = {t.heading:.5f} rad -> score {b.score:+d} "
+            f"phi0 = {t.heading:.5f} rad, omega0 = {t.spin:.3f} rad/s -> score {b.score:+d} "
             f"(expected {b.expected_score:+.2f}; {b.evaluated} throws simulated)"
         )
 
@@ -94,10 +118,12 @@ def run(args: argparse.Namespace) -> BestResult:
         heading_noise_rad=args.heading_noise,
         samples=args.samples,
         seed=args.seed,
+        spins=args.spins,
     )
     check_stones(args.stone)
     noise = " under execution noise" if options.noisy else ""
     progress("best", f"searching the best throw against {len(args.stone)} stone(s){noise}")
-    best = best_shot(args.stone, options=options, robot=None if args.any_throw else "paper")
+    robot = None if args.any_throw else "paper"
+    best = best_shot(args.stone, options=options, robot=robot, ice=args.ice)
     progress("best", f"{best.evaluated} throws simulated")
     return BestResult(best)

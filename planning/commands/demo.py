@@ -1,5 +1,9 @@
 """``curlbot demo``: the main job, end to end, on an embedded default layout.
 
+The layout is :data:`planning.layouts.GUARDED_LAYOUT` (the opponent's stone on the button behind
+two guards) on the ``paper_curl`` ice, with the spins -0.6, 0 and +0.6 rad/s searched: the best
+shot curls around the guards, the wrist giving it its spin.
+
 1. best-shot search for the thrower's team against the layout (exact batch simulator);
 2. the whole-body plan of that throw (``curlbot plan``): plan file, meshcat animation, plot;
 3. its execution in Drake among the stones (``curlbot validate``), with Drake's replay;
@@ -25,9 +29,16 @@ from planning.commands._args import CliStone, add_force
 from planning.commands._json import json_safe
 from planning.commands._progress import progress
 from planning.commands.plan import PlanResult
-from planning.layouts import DEFAULT_LAYOUT
+from planning.layouts import GUARDED_LAYOUT
 from planning.outputs import Outputs
 from sim.multistone import SimulationResult
+
+DEMO_LAYOUT = GUARDED_LAYOUT
+"""The demo's layout."""
+DEMO_ICE = "paper_curl"
+"""The ice the demo's stones glide on."""
+DEMO_SPINS = (-0.6, 0.0, 0.6)
+"""The release spins [rad/s] the demo's search starts from (within the wrist's 0.838)."""
 
 NAME = "demo"
 HELP = "search, plan and validate the best shot on an embedded layout; write a report"
@@ -44,7 +55,7 @@ def _progress(step: int, message: str) -> None:
 
 
 def run(args: argparse.Namespace) -> DemoResult:
-    """Search, plan and validate the best shot on :data:`DEFAULT_LAYOUT`; write into ``--out``.
+    """Search, plan and validate the best shot on :data:`DEMO_LAYOUT`; write into ``--out``.
 
     Returns:
         The report also written to ``report.json``: the layout, the best throw and its score,
@@ -74,25 +85,42 @@ def run(args: argparse.Namespace) -> DemoResult:
 
 
 def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoResult:
-    from planning.best import best_shot
+    from planning.best import SearchOptions, best_shot
     from planning.commands import plan as plan_command
     from planning.commands import validate as validate_command
+    from planning.feasibility import robot_limits
+    from planning.plan import DEFAULT_OPTIONS
     from sim.multistone import simulate_throw
     from sim.plot import plot_shot
     from sim.scoring import score
 
     wall = time.perf_counter()
-    layout_xy = np.array([(x, y) for x, y, _ in DEFAULT_LAYOUT])
-    teams = ["own"] + [team for _, _, team in DEFAULT_LAYOUT]
+    from sim.ice import get_ice
 
-    _progress(1, f"best-shot search against {len(DEFAULT_LAYOUT)} stones (batch simulator)")
-    best = best_shot(DEFAULT_LAYOUT)
+    layout_xy = np.array([(x, y) for x, y, _ in DEMO_LAYOUT])
+    teams = ["own"] + [team for _, _, team in DEMO_LAYOUT]
+
+    _progress(
+        1,
+        f"best-shot search against {len(DEMO_LAYOUT)} stones on the {DEMO_ICE} ice, spins "
+        f"{', '.join(f'{w:+g}' for w in DEMO_SPINS)} rad/s (batch simulator)",
+    )
+    # the robot's own limits (load model, footprint, braking) with the planner's margins
+    o = DEFAULT_OPTIONS
+    best = best_shot(
+        DEMO_LAYOUT,
+        options=SearchOptions(spins=DEMO_SPINS),
+        robot=robot_limits(),
+        ice=DEMO_ICE,
+        robot_margin=o.margin,
+        side_clearance_m=o.side_clearance_m,
+    )
     throw = best.throw
     _progress(1, f"best throw scores {best.score:+d} ({best.evaluated} throws simulated)")
 
     _progress(2, "planning the whole-body throw")
-    stones = [CliStone(x, y, team) for x, y, team in DEFAULT_LAYOUT]
-    planned = plan_command.plan_and_write(throw, outputs, plan_paths, stones=stones)
+    stones = [CliStone(x, y, team) for x, y, team in DEMO_LAYOUT]
+    planned = plan_command.plan_and_write(throw, outputs, plan_paths, stones=stones, ice=DEMO_ICE)
 
     _progress(3, "executing the plan in Drake among the stones")
     validated = validate_command.validate_and_write(
@@ -106,7 +134,7 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoR
     ).signed
 
     _progress(4, "drawing the sheet and writing the report")
-    result = simulate_throw(throw, layout_xy)
+    result = simulate_throw(throw, layout_xy, ice=get_ice(DEMO_ICE))
     samples = result.sample(np.linspace(0.0, float(result.rest_time_s), 400))
     plot_shot(
         str(outputs.stage(files["sheet_plot"])),
@@ -117,7 +145,8 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoR
         starts_xy=np.vstack([[throw.x0, throw.y0], layout_xy]),
         title=(
             f"curlbot demo: best shot y0 = {throw.y0:.3f} m, U0 = {throw.speed:.3f} m/s, "
-            f"phi0 = {throw.heading:.4f} rad; score {best.score:+d}"
+            f"phi0 = {throw.heading:.4f} rad, omega0 = {throw.spin:.3f} rad/s on the "
+            f"{DEMO_ICE} ice; score {best.score:+d}"
         ),
     )
     return DemoResult(
@@ -196,7 +225,8 @@ class DemoResult:
         plan = self.planned.as_json()
         throw = self.best.throw
         return {
-            "layout": [list(s) for s in DEFAULT_LAYOUT],
+            "layout": [list(s) for s in DEMO_LAYOUT],
+            "ice": DEMO_ICE,
             "best": {
                 "throw": throw.as_dict(),
                 "score": self.best.score,

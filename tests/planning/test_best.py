@@ -127,3 +127,54 @@ def test_search_options_bound_the_work():
     with pytest.raises(ResourceLimitExceeded, match="search size") as info:
         best_shot([], options=big)
     assert info.value.value == big.throws() > info.value.limit == 1_000_000
+
+
+def test_with_spin_on_a_curling_ice_the_best_shot_curls_around_the_guards():
+    """Against the guarded layout, among the throws the robot can make (its own limits and the
+    planner's margins): on the paper's ice no throw scores; on paper_curl, searching spins of
+    -0.6, 0 and 0.6 rad/s, the best throw scores +1 with a spin (it curls around the guards),
+    and the same throw released without spin does not score."""
+    from planning.feasibility import robot_limits
+    from planning.layouts import GUARDED_LAYOUT
+    from sim import score, simulate_throw
+
+    robot = robot_limits()
+    kw = dict(robot=robot, robot_margin=1e-3, side_clearance_m=1e-3)
+    options = SearchOptions(grid=(9, 31, 41))
+    assert best_shot(GUARDED_LAYOUT, options=options, **kw).score <= 0
+    spun = SearchOptions(grid=(9, 31, 41), spins=(-0.6, 0.0, 0.6))
+    best = best_shot(GUARDED_LAYOUT, options=spun, ice="paper_curl", **kw)
+    assert best.score == 1 and best.throw.spin != 0.0
+    layout = np.array([(x, y) for x, y, _ in GUARDED_LAYOUT])
+    teams = ["own"] + [t for *_, t in GUARDED_LAYOUT]
+    t = best.throw
+    straight = simulate_throw(Throw(t.x0, t.y0, t.speed, t.heading), layout, ice="paper_curl")
+    assert score(straight.final_xy, straight.in_play, teams).signed <= 0
+
+
+@pytest.mark.parametrize(
+    "spins, message",
+    [((), "1 to 64 spins"), ((float("nan"),), "finite"), ((0.0, 11.0), "|spin| <= 10")],
+)
+def test_bad_spins_are_refused(spins, message):
+    """The spins searched: 1 to 64 finite values within 10 rad/s."""
+    with pytest.raises(InvalidParameter, match=message):
+        SearchOptions(spins=spins)
+
+
+def test_best_command_searches_spins_on_an_ice(capsys):
+    """``curlbot best --spins ... --ice paper_curl``: the throw it prints carries its spin and
+    scores what it claims on that ice; ``--spins`` with a non-number is one error line."""
+    stones = ["9.4,0,opp", "7.6,0,opp", "7.6,0.25,opp"]
+    argv = ["best", *[a for s in stones for a in ("--stone", s)]]
+    code = main([*argv, "--spins=-0.6,0,0.6", "--ice", "paper_curl", "--json", "--quiet"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 0 and -0.6 <= result["throw"]["spin"] <= 0.6
+    t = result["throw"]
+    layout = np.array([[9.4, 0.0], [7.6, 0.0], [7.6, 0.25]])
+    thrown = Throw(t["x0"], t["y0"], t["speed"], t["heading"], t["spin"])
+    out = simulate_throw(thrown, layout, ice="paper_curl")
+    assert score(out.final_xy, out.in_play, ["own", "opp", "opp", "opp"]).signed == result["score"]
+    with pytest.raises(SystemExit) as e:
+        main([*argv, "--spins", "0,fast"])
+    assert e.value.code == 2 and capsys.readouterr().err.count("error:") == 1

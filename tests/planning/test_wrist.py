@@ -192,3 +192,13 @@ def test_the_wrist_torque_in_the_plan_is_inertia_and_the_ices_torque(planner, wr
     )
     assert np.max(np.abs(s.arm_torque_n_m[:, WRIST_JOINT] - expected)) < 1e-3
     assert np.max(np.abs(expected)) > 1e-3  # the wrist works during the push
+
+
+@pytest.mark.parametrize("spin", [1e-13, -1e-11, 1e-6])
+def test_band_torque_of_a_slowly_turning_stone_is_its_series(spin):
+    """Far below the centre's speed the rim's torque is -F b^2 omega / (2 v) (the closed form
+    would cancel there: its series is used); the ring's average agrees to 1e-6 relative."""
+    exact = ring_torque_n_m(0.75, spin, STONE, samples=200_000)
+    slow = -STONE.friction_force_n * BAND**2 * spin / (2.0 * 0.75)
+    assert float(band_torque_n_m(0.75, spin, STONE)) == pytest.approx(slow, rel=1e-6)
+    assert float(band_torque_n_m(0.75, spin, STONE)) == pytest.approx(exact, rel=1e-2)

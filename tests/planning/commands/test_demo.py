@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from planning.commands.demo import DEFAULT_LAYOUT
+from planning.commands.demo import DEMO_ICE, DEMO_LAYOUT
 from sim import score, simulate_throw
 from sim.throw import Throw
 
@@ -23,13 +23,20 @@ def test_demo_writes_every_file(demo_run):
 
 
 def test_demo_best_shot_scores_what_it_claims(demo_run):
-    """Re-simulating the reported best throw independently gives the reported score."""
+    """Re-simulating the reported best throw independently (with its spin, on the demo's ice)
+    gives the reported score; it scores by curling around the guards: +1 with its spin, and the
+    same throw without spin (a straight-ish path on that ice) does not score."""
     _, report, _, _ = demo_run
     t = report["best"]["throw"]
-    layout = np.array([(x, y) for x, y, _ in DEFAULT_LAYOUT])
-    result = simulate_throw(Throw(t["x0"], t["y0"], t["speed"], t["heading"]), layout)
-    teams = ["own"] + [team for *_, team in DEFAULT_LAYOUT]
-    assert score(result.final_xy, result.in_play, teams).signed == report["best"]["score"]
+    layout = np.array([(x, y) for x, y, _ in DEMO_LAYOUT])
+    thrown = Throw(t["x0"], t["y0"], t["speed"], t["heading"], t["spin"])
+    result = simulate_throw(thrown, layout, ice=DEMO_ICE)
+    teams = ["own"] + [team for *_, team in DEMO_LAYOUT]
+    assert score(result.final_xy, result.in_play, teams).signed == report["best"]["score"] == 1
+    assert t["spin"] != 0.0 and report["ice"] == DEMO_ICE
+    straight = Throw(t["x0"], t["y0"], t["speed"], t["heading"])
+    still = simulate_throw(straight, layout, ice=DEMO_ICE)
+    assert score(still.final_xy, still.in_play, teams).signed <= 0
 
 
 def test_demo_plan_and_release_are_consistent(demo_run):
