@@ -163,3 +163,21 @@ def test_options_are_validated():
         OptimizerOptions(solver="snopt")
     with pytest.raises(InvalidParameter, match=r"one of \('fixed', 'wrist', 'free'\)"):
         OptimizerOptions(arm="floppy")
+
+
+def test_the_models_before_spin_scrub_and_curves_plan_as_they_did():
+    """With the arm fixed, no spin, the straight push and the wheels' least-norm split
+    (``push="straight"``, ``wheels="split"``) the planner is the one that wrote the version 1
+    fixture (tests/data, before the wrist, the scrub and curved pushes existed): its plan of the
+    same throw equals the file's samples (1e-9: round-off between machines)."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "data" / "plan_v1.npz"
+    saved = load_plan_file(path)
+    throw = Throw(**{k: saved.meta["throw"][k] for k in ("x0", "y0", "speed", "heading")})
+    options = OptimizerOptions(push="straight", wheels="split")
+    plan = ThrowPlanner(options=options, memory=0).plan(throw)
+    for key in ("t", "base_pose", "arm_q", "stone_xy", "base_velocity", "arm_dq"):
+        np.testing.assert_allclose(
+            getattr(plan.trajectory, key), getattr(saved.trajectory, key), rtol=0.0, atol=1e-9
+        )
