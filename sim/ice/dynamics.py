@@ -331,7 +331,7 @@ class Sweep:
         turning = np.sqrt(stop * stop + (launch.speed**2 - stop * stop) * _SHARES[None, :])
         speeds = np.concatenate([turning, np.zeros((rows.size, 1))], axis=1)
         speeds[:, 0] = launch.speed[:, 0]
-        x, y, vx, vy = glide._at_speed(launch, speeds[:, 1:-1])
+        x, y, vx, vy = self._interior(launch, speeds[:, 1:-1])
         # The launch state at k = 0 (exactly what _at_speed gives there), rest at k = M.
         x = np.concatenate([launch.x, x, self.end_x[rows, None]], axis=1)
         y = np.concatenate([launch.y, y, self.end_y[rows, None]], axis=1)
@@ -346,6 +346,24 @@ class Sweep:
         built.vx[rows], built.vy[rows] = vx, vy
         built.radius[rows] = _capsule_radius(path, chord, self.error_m)
         self._built[rows] = True
+
+    def _interior(self, launch: _Launch, end: NDArray) -> tuple[NDArray, ...]:
+        """The states at the interior speeds ``end`` (S, M - 1) of the pieces of glides
+        ``launch`` (fields (S, 1)): :meth:`FreeGlide._at_speed`, and for the glides without
+        spin (all of them at the launch speed: pieces of no length) the same values without
+        the tables (:meth:`FreeGlide._at_launch_speed`)."""
+        glide = self.glide
+        still = np.all(end == launch.speed, axis=1)
+        if not still.any():
+            return glide._at_speed(launch, end)
+        if still.all():
+            return glide._at_launch_speed(launch, end)
+        out = [np.empty(end.shape) for _ in range(4)]
+        for pick, at in ((still, glide._at_launch_speed), (~still, glide._at_speed)):
+            part = _Launch(*(np.compress(pick, a, axis=0) for a in launch))
+            for full, value in zip(out, at(part, np.compress(pick, end, axis=0)), strict=True):
+                full[pick] = value
+        return tuple(out)
 
     def line_times(self, rows: NDArray, normal: NDArray, offset: NDArray) -> NDArray:
         """First time [s] each stone ``rows`` (S,) reaches the line ``normal . x = offset``

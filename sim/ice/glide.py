@@ -842,6 +842,27 @@ class FreeGlide:
                 np.put(out, low_at, a)
                 np.put(out, high_at, b)
             along, across, cos_t, sin_t = (part.reshape(end.shape) for part in parts)
+        return self._placed(launch, end, (along, across, cos_t, sin_t))
+
+    def _at_launch_speed(
+        self, launch: _Launch, end: NDArray
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """:meth:`_at_speed` where ``end`` is each glide's launch speed (never below u*, so
+        the turning part): a turning part of no travel, whose turn and displacement are +0
+        exactly (``H`` and ``F`` read at the launch speed again are the launch's own), with
+        the same arithmetic and without the tables."""
+        zero = np.zeros(end.shape)
+        cos_h, sin_h = launch.turn_cos, launch.turn_sin
+        along, across = cos_h * zero - sin_h * zero, cos_h * zero + sin_h * zero
+        return self._placed(launch, end, (along, across, np.ones(end.shape), zero))
+
+    def _placed(
+        self, launch: _Launch, end: NDArray, part: tuple[NDArray, NDArray, NDArray, NDArray]
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Positions and velocities of the glides of ``launch`` at speeds ``end`` from the
+        displacement (along, across) in the launch frame and the cosine and sine of the turn
+        (``part``, :meth:`_turning_part` or :meth:`_straight_part`)."""
+        along, across, cos_t, sin_t = part
         c0, s0, sign = launch.c0, launch.s0, launch.sign
         dx, dy = along, sign * across
         x = launch.x + (c0 * dx - s0 * dy)
