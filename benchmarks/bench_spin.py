@@ -63,16 +63,20 @@ def _builds(planner: ThrowPlanner) -> PushOptimizer:
     """Build the wrist's NLP and the fixed arm's again, alternately, best of 3 each."""
     wrist_opts = dataclasses.replace(planner.options, arm="wrist")
     times: dict[str, list[float]] = {"wrist": [], "fixed": []}
+    warm: dict[str, list[float]] = {"wrist": [], "fixed": []}
     wrist = None
     for _ in range(3):
         for arm, opts in (("wrist", wrist_opts), ("fixed", planner.options)):
             opt = PushOptimizer(planner.robot, planner.sheet, opts)
             times[arm].append(opt.build_time_s)
+            opt._solver_warm()  # the warm-start solver, built on the first warm start
+            warm[arm].append(float(opt.warm_build_time_s or 0.0))
             wrist = opt if arm == "wrist" else wrist
     best_w, best_f = min(times["wrist"]), min(times["fixed"])
     print(
         f"build (best of 3, alternated): wrist turning {best_w:.2f} s, arm fixed {best_f:.2f} s "
-        f"(ratio {best_w / best_f:.2f}); N = {planner.options.n_knots}"
+        f"(ratio {best_w / best_f:.2f}); the warm-start solver on the first warm start: "
+        f"{min(warm['wrist']):.2f} s and {min(warm['fixed']):.2f} s; N = {planner.options.n_knots}"
     )
     assert wrist is not None
     return wrist
@@ -136,24 +140,35 @@ def _warm(planner: ThrowPlanner, accepted) -> None:
     warm.__dict__.update(planner.__dict__)
     warm.memory, warm._solved = N_THROWS, []
     times, iters, fail, n = [], [], [], 0
+    fixed_times, fixed_iters, fixed_fail, n_fixed = [], [], [], 0
     for throw in accepted:
-        nearest = warm.nearest_solved(throw)
-        if nearest is None:
-            warm.solve_push(throw)
-            continue
-        n += 1
-        try:
-            push = warm.optimizer_for(throw).solve(throw, warm_start=nearest)
-        except PlanningFailed:
-            fail.append(throw)
-            warm.solve_push(throw, warm_start=None)
-            continue
-        warm._remember(throw, push)
-        times.append(push.stats.solve_time_s)
-        iters.append(push.stats.iterations)
-    print("warm solves, each from the nearest throw with spin solved before it:")
-    _line("warm (nearest neighbour)", times, iters, n - len(fail), n)
-    for throw in fail:
+        for spun in (throw, dataclasses.replace(throw, spin=0.0)):
+            nearest = warm.nearest_solved(spun)
+            if nearest is None:
+                warm.solve_push(spun)
+                continue
+            keep = (times, iters, fail) if spun.spin else (fixed_times, fixed_iters, fixed_fail)
+            n, n_fixed = (n + 1, n_fixed) if spun.spin else (n, n_fixed + 1)
+            try:
+                push = warm.optimizer_for(spun).solve(spun, warm_start=nearest)
+            except PlanningFailed:
+                keep[2].append(spun)
+                warm.solve_push(spun, warm_start=None)
+                continue
+            warm._remember(spun, push)
+            keep[0].append(push.stats.solve_time_s)
+            keep[1].append(push.stats.iterations)
+    print("warm solves, each from the nearest throw solved before it (alternated):")
+    _line("warm, wrist turning", times, iters, n - len(fail), n)
+    _line(
+        "warm, the same without spin, fixed",
+        fixed_times,
+        fixed_iters,
+        n_fixed - len(fixed_fail),
+        n_fixed,
+    )
+    print(f"  median ratio wrist / fixed: {np.median(times) / np.median(fixed_times):.2f}")
+    for throw in fail + fixed_fail:
         print(f"    warm start failed (fell back to cold): {throw}")
 
 

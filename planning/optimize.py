@@ -566,7 +566,8 @@ class _Transcription:
 
 
 class PushOptimizer:
-    """The push NLP, built once for a robot, sheet and stone; solved per throw.
+    """The push NLP, built once for a robot, sheet and stone; solved per throw. Ipopt's
+    warm-start solver is built on the first warm start (``warm_build_time_s``).
 
     Args:
         robot: The planning robot (models, twin, grasp, load model, footprint).
@@ -581,6 +582,8 @@ class PushOptimizer:
         options: OptimizerOptions = OptimizerOptions(),
     ) -> None:
         t0 = time.perf_counter()
+        self.warm_build_time_s: float | None = None
+        """Build time [s] of the warm-start solver, once the first warm start has built it."""
         self.robot, self.sheet, self.options = robot, sheet, options
         self._free = options.arm == "free"
         self._curved = options.push == "curved"
@@ -730,7 +733,21 @@ class PushOptimizer:
         problem = {"x": self._w, "p": nlp.p, "f": objective, "g": ca.vertcat(*nlp.g)}
         self._nlp = problem
         self._solver_cold = self._nlpsol(problem, warm=False)
-        self._solver_warm = self._nlpsol(problem, warm=True) if o.solver == "ipopt" else None
+        self._warm_solver: ca.Function | None = None
+
+    @property
+    def warm_solver_built(self) -> bool:
+        """Whether the warm-start solver exists yet (it is built on the first warm start)."""
+        return self._warm_solver is not None
+
+    def _solver_warm(self) -> ca.Function:
+        """Ipopt with warm-start options, built on first use (about as long as the build of the
+        cold solver: most throws are solved cold or never warm)."""
+        if self._warm_solver is None:
+            t0 = time.perf_counter()
+            self._warm_solver = self._nlpsol(self._nlp, warm=True)
+            self.warm_build_time_s = time.perf_counter() - t0
+        return self._warm_solver
 
     def _physical(self, nlp: _Transcription, xk, uk):
         """Line-frame pose [m, m, rad], rates and accelerations, arm q, dq, ddq (None when the
@@ -1096,9 +1113,8 @@ class PushOptimizer:
             and warm_start._primal is not None
             and warm_start._primal.shape == lbx.shape
             and self.options.solver == "ipopt"
-            and self._solver_warm is not None
         ):
-            solver = self._solver_warm
+            solver = self._solver_warm()
             args.update(
                 x0=np.clip(warm_start._primal, lbx, ubx),
                 lam_g0=warm_start._dual_g,
@@ -1121,7 +1137,7 @@ class PushOptimizer:
             int(st.get("iter_count", -1)),
             elapsed,
             float(result["f"]) * self.options.time_weight * t_unit,
-            solver is self._solver_warm,
+            solver is self._warm_solver,
         )
         if not stats.success:
             raise PlanningFailed(
