@@ -282,16 +282,34 @@ def _yaw(R: np.ndarray) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
-def _place(scene: RobotScene, ctx, trajectory: Trajectory, layout, spec, contact) -> None:
-    """Set the initial state: base and arm from the trajectory, the stone in the hand."""
+def _settled(spec: RobotSpec, loads_n, contact: ContactParams, weight_n: float):
+    """The base's height z [m], roll and pitch [rad] at which each wheel sinks into the ice by
+    its load over the contact stiffness: ``loads_n`` (4,) [N] in WHEEL_NAMES order, or None
+    for the weight shared equally. Wheel i at (x_i, y_i) sinks by -(z + y_i roll - x_i pitch),
+    to first order; loads affine in the contact positions (the planner's rigid chassis on four
+    equal springs) are met exactly, others in the least-squares sense."""
+    k = contact.ice_stiffness_n_m
+    if loads_n is None:
+        return -weight_n / (4.0 * k), 0.0, 0.0
+    xy = spec.wheel_contact_points_in_base[:, :2]
+    rows = np.column_stack([np.ones(4), xy[:, 1], -xy[:, 0]])
+    z, roll, pitch = np.linalg.lstsq(rows, -np.asarray(loads_n, dtype=float) / k, rcond=None)[0]
+    return float(z), float(roll), float(pitch)
+
+
+def _place(
+    scene: RobotScene, ctx, trajectory: Trajectory, layout, spec, contact, loads_n=None
+) -> None:
+    """Set the initial state: base and arm from the trajectory, the stone in the hand; the
+    base settled on its wheels under ``loads_n`` (:func:`_settled`)."""
     from pydrake.math import RigidTransform, RollPitchYaw
     from pydrake.multibody.math import SpatialVelocity
 
     plant, robot = scene.plant, scene.robot
     start = trajectory.sample(trajectory.t[0])
     x, y, psi = start.base_pose[0]
-    sink = robot.mass_kg * GRAVITY / (4.0 * contact.ice_stiffness_n_m)
-    X_base = RigidTransform(RollPitchYaw(0.0, 0.0, psi), vec([x, y, -sink]))
+    z, roll, pitch = _settled(spec, loads_n, contact, robot.mass_kg * GRAVITY)
+    X_base = RigidTransform(RollPitchYaw(roll, pitch, psi), vec([x, y, z]))
     plant.SetFreeBodyPose(ctx, robot.base_body, X_base)
     vx, vy, rate = start.base_velocity[0]
     plant.SetFreeBodySpatialVelocity(
@@ -694,6 +712,7 @@ def execute(
     log_period_s: float = 1.0 / 30.0,
     handoff_s: float | None = None,
     ice: IceModel = _PAPER_ICE,
+    initial_wheel_loads_n=None,
 ) -> ExecutionResult:
     """Run ``trajectory`` in the robot scene with resting stones at ``layout_xy``.
 
@@ -714,6 +733,9 @@ def execute(
         ice: The ice of the stones' scene (:class:`sim.drake.glide.StoneScene`), where every
             stone not in the hand glides; the held stone slides with the stone's friction on
             the ice until the release, as the planner assumes.
+        initial_wheel_loads_n: The wheels' normal loads (4,) [N] at ``t[0]`` (the planner's):
+            the base starts tilted so that each wheel's contact carries its load; None for the
+            robot's weight shared equally.
 
     Raises:
         InvalidParameter: The trajectory has no velocities, not six arm joints, a release at
@@ -743,7 +765,7 @@ def execute(
     simulator = Simulator(scene.diagram)
     root = simulator.get_mutable_context()
     ctx = plant.GetMyMutableContextFromRoot(root)
-    _place(scene, ctx, trajectory, layout, spec, contact)
+    _place(scene, ctx, trajectory, layout, spec, contact, initial_wheel_loads_n)
     base = _controller(scene, ctx, spec, stone, control)
     brake = control.brake_fraction * spec.traction_limit_n / (base.mass - stone.mass_kg)
     plan = _schedule(trajectory, contact, control, brake, handoff_s)

@@ -641,6 +641,11 @@ def validate(
         meshes=meshes,
         handoff_s=handoff_s,
         ice=ice_model,
+        initial_wheel_loads_n=(
+            None
+            if planned_wheel_loads is None
+            else np.asarray(planned_wheel_loads(np.array([float(trajectory.t[0])])))[0]
+        ),
     )
     loads = (
         None

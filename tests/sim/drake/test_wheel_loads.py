@@ -85,6 +85,10 @@ def test_wheel_loads_are_within_the_target_of_the_plan(report):
     assert checks[0].bound == DEFAULT_BOUNDS.wheel_load_rel == 0.1
     assert gap.max_gap_rel <= 0.10, gap.as_dict()
     assert gap.rms_gap_rel <= gap.max_gap_rel
+    # the base starts settled on the planned loads (each wheel sunk by its load over the
+    # contact stiffness): the gap left is the push's transients, 0.6 % measured; an equal
+    # sink at the start made it 9.2 % at the first step
+    assert gap.max_gap_rel <= 0.02, gap.as_dict()
     assert report.as_dict()["wheel_loads"] == gap.as_dict()
 
 
