@@ -322,6 +322,8 @@ class LimitSeries(NamedTuple):
         wheel_speed_limit_m_s: v_mobile_max in [m/s].
         arm_velocity_limit_rad_s: Arm joint speed limits in [rad/s], shape (6,).
         total_traction_ratio: Sum of the wheel-force norms over F_m_h, shape (K,).
+        wheel_traction_ratio: Each wheel's force over its own grip, |f_i| / (mu N_i), the
+            scrub counted, shape (K, 4) in WHEEL_NAMES order.
     """
 
     t: np.ndarray
@@ -336,6 +338,7 @@ class LimitSeries(NamedTuple):
     wheel_speed_limit_m_s: float
     arm_velocity_limit_rad_s: np.ndarray
     total_traction_ratio: np.ndarray
+    wheel_traction_ratio: np.ndarray
 
 
 def sample_series(robot, parts: Sequence[Segment], throw: Throw, samples: int) -> LimitSeries:
@@ -355,6 +358,7 @@ def sample_series(robot, parts: Sequence[Segment], throw: Throw, samples: int) -
         float(spec.max_wheel_speed_m_s),
         np.array(robot.arm_velocity_limit),
         np.concatenate([s.traction_force_n for s in pieces]) / spec.traction_limit_n,
+        np.vstack([s.wheel_traction_ratio for s in pieces]),
     )
 
 

@@ -4,8 +4,8 @@
 approach) and evaluates what it draws itself. Top: the sheet with the base path, the held stone's
 path up to the release, its glide to rest after it (straight line, constant deceleration
 F_s_h / m), the base footprint at the start and at the release, and any resting stones. Below,
-over time [s]: base and stone speed; traction use (the most loaded wheel's force over its grip
-mu N_i); wheel speeds against
+over time [s]: base and stone speed; traction use (each wheel's force over its own grip
+mu N_i, the scrub of a yawing base counted); wheel speeds against
 v_mobile_max; arm joint velocities against their limits. The segments (approach, push, brake,
 retract) are shaded and the release is a vertical line in every panel.
 
@@ -242,12 +242,19 @@ def _speed_panel(
 
 
 def _traction_panel(tr, series: LimitSeries) -> None:
-    """The most loaded wheel's force over its grip, |f_i| / (mu N_i), its largest value marked."""
+    """Each wheel's force over its own grip, |f_i| / (mu N_i) (its own friction cone: 1), the
+    most loaded one's largest value marked."""
+    from robots.params import WHEEL_NAMES
+
     t, traction = series.t, series.traction_ratio
-    tr.plot(t, traction, color="#5b3f8c")
+    colours = ("#5b3f8c", "#9c6ade", "#2f7d5b", "#7fbf9f")
+    for k, name in enumerate(WHEEL_NAMES):
+        label = name.replace("_", " ")
+        tr.plot(t, series.wheel_traction_ratio[:, k], color=colours[k % 4], lw=1.0, label=label)
     tr.axhline(1.0, color="k", lw=1.0, ls=":")
     tr.set_ylim(0.0, 1.15)
-    tr.set_ylabel("wheel force / mu N_i\n(most loaded)")
+    tr.set_ylabel("wheel force / mu N_i\n(each wheel's cone)")
+    tr.legend(loc="lower right", fontsize=7, ncol=2)
     i_max = int(np.argmax(traction))
     tr.annotate(
         f"max {traction[i_max]:.3f}",
