@@ -19,6 +19,7 @@ import math
 import time
 
 import numpy as np
+from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import OptimizerOptions
 from planning.plan import ThrowPlanner
@@ -30,10 +31,7 @@ N_THROWS = 1000
 
 
 def random_throws(n: int = N_THROWS, seed: int = SEED) -> list[Throw]:
-    rng = np.random.default_rng(seed)
-    x0, y0 = rng.uniform(1.2, 3.3, n), rng.uniform(-0.6, 0.6, n)
-    speed, heading = rng.uniform(0.3, 2.7, n), rng.uniform(-0.2, 0.2, n)
-    return [Throw(*row) for row in zip(x0, y0, speed, heading, strict=True)]
+    return common_random_throws(n, seed, 0.2)
 
 
 def main() -> None:

@@ -28,6 +28,8 @@ import time
 
 import casadi as ca
 import numpy as np
+from _planning_common import line
+from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import OptimizerOptions, PushOptimizer
 from planning.plan import ThrowPlanner
@@ -39,10 +41,7 @@ N_THROWS = 1000
 
 
 def random_throws(n: int = N_THROWS, seed: int = SEED) -> list[Throw]:
-    rng = np.random.default_rng(seed)
-    x0, y0 = rng.uniform(1.2, 3.3, n), rng.uniform(-0.6, 0.6, n)
-    speed, heading = rng.uniform(0.3, 2.7, n), rng.uniform(-0.15, 0.15, n)
-    return [Throw(*row) for row in zip(x0, y0, speed, heading, strict=True)]
+    return common_random_throws(n, seed, 0.15)
 
 
 def grid_throws() -> list[Throw]:
@@ -64,16 +63,6 @@ def hard_throws(planner: ThrowPlanner) -> list[tuple[str, Throw]]:
         ("at the wheel-speed limit", Throw(3.3, 0.0, 2.7, 0.0)),
         ("at the traction bound", Throw(1.4, 0.0, math.sqrt(2 * 0.8 * accel), 0.0)),
     ]
-
-
-def _line(name: str, times, iters, ok: int, n: int) -> None:
-    times, iters = np.asarray(times), np.asarray(iters)
-    print(
-        f"  {name:<34s} median {1e3 * np.median(times):6.1f} ms"
-        f"   p90 {1e3 * np.percentile(times, 90):6.1f} ms   max {1e3 * np.max(times):6.1f} ms"
-        f"   iterations {np.median(iters):3.0f} (p90 {np.percentile(iters, 90):3.0f}, "
-        f"max {np.max(iters):3.0f})   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
-    )
 
 
 def _cold_only(optimizer: PushOptimizer, throws):
@@ -124,7 +113,7 @@ def main() -> None:
         worst_ratio = max(worst_ratio, check.max_ratio)
         footprint = min(footprint, check.footprint_margin_m)
     print("cold solves (the chosen Ipopt settings, from the straight-push optimum):")
-    _line("cold", times, iters, n - len(failures), n)
+    line("cold", times, iters, n - len(failures), n)
     for throw, reason in failures:
         print(f"    failed: {throw}: {reason}")
     print(
@@ -152,7 +141,7 @@ def main() -> None:
         w_times.append(push.stats.solve_time_s)
         w_iters.append(push.stats.iterations)
     print("warm solves, each from the nearest throw solved before it:")
-    _line("warm (nearest neighbour)", w_times, w_iters, w_n - len(w_fail), w_n)
+    line("warm (nearest neighbour)", w_times, w_iters, w_n - len(w_fail), w_n)
     for throw in w_fail:
         print(f"    warm start failed (fell back to cold): {throw}")
 
@@ -179,7 +168,7 @@ def main() -> None:
         f"the earlier grid: {len(grid)} of {len(grid_throws())} accepted, "
         "each warm from the one before:"
     )
-    _line("warm (previous grid point)", g_times, g_iters, g_ok, len(grid))
+    line("warm (previous grid point)", g_times, g_iters, g_ok, len(grid))
 
     print("named hard throws (cold):")
     for name, throw in hard_throws(planner):
@@ -202,12 +191,12 @@ def main() -> None:
         {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"},
     )
     d_times, d_iters, d_fail = _cold_only(defaults, accepted)
-    _line("Ipopt default options", d_times, d_iters, n - len(d_fail), n)
+    line("Ipopt default options", d_times, d_iters, n - len(d_fail), n)
     t0 = time.perf_counter()
     fatrop = PushOptimizer(planner.robot, planner.sheet, OptimizerOptions(solver="fatrop"))
     build = time.perf_counter() - t0
     f_times, f_iters, f_fail = _cold_only(fatrop, accepted)
-    _line(f"fatrop (build {build:.2f} s)", f_times, f_iters, n - len(f_fail), n)
+    line(f"fatrop (build {build:.2f} s)", f_times, f_iters, n - len(f_fail), n)
 
 
 if __name__ == "__main__":

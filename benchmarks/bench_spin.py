@@ -24,6 +24,8 @@ import math
 import time
 
 import numpy as np
+from _planning_common import line
+from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import PushOptimizer
 from planning.plan import ThrowPlanner
@@ -36,27 +38,13 @@ SPIN_MAX = 0.8
 
 
 def random_throws(n: int = N_THROWS, seed: int = SEED) -> list[Throw]:
-    rng = np.random.default_rng(seed)
-    x0, y0 = rng.uniform(1.2, 3.3, n), rng.uniform(-0.6, 0.6, n)
-    speed, heading = rng.uniform(0.3, 2.7, n), rng.uniform(-0.15, 0.15, n)
-    spin = rng.uniform(-SPIN_MAX, SPIN_MAX, n)
-    return [Throw(*row) for row in zip(x0, y0, speed, heading, spin, strict=True)]
+    return common_random_throws(n, seed, 0.15, spin=SPIN_MAX)
 
 
 def grid_throws() -> list[Throw]:
     speeds, ys = np.linspace(0.5, 2.5, 6), np.linspace(-0.4, 0.4, 5)
     headings, spins = np.linspace(-0.08, 0.08, 4), np.linspace(-SPIN_MAX, SPIN_MAX, 5)
     return [Throw(3.3, y, u, h, w) for u in speeds for y in ys for h in headings for w in spins]
-
-
-def _line(name: str, times, iters, ok: int, n: int) -> None:
-    times, iters = np.asarray(times), np.asarray(iters)
-    print(
-        f"  {name:<34s} median {1e3 * np.median(times):6.1f} ms"
-        f"   p90 {1e3 * np.percentile(times, 90):6.1f} ms   max {1e3 * np.max(times):6.1f} ms"
-        f"   iterations {np.median(iters):3.0f} (p90 {np.percentile(iters, 90):3.0f}, "
-        f"max {np.max(iters):3.0f})   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
-    )
 
 
 def _builds(planner: ThrowPlanner) -> PushOptimizer:
@@ -115,7 +103,7 @@ def _cold(planner: ThrowPlanner, accepted) -> None:
         spin_err = max(spin_err, check.release_spin_error_rad_s)
     n = len(accepted)
     print("cold solves with the wrist turning (from the straight push, the wrist's ramp):")
-    _line("cold, wrist turning", times, iters, n - len(failures), n)
+    line("cold, wrist turning", times, iters, n - len(failures), n)
     for throw, reason in failures:
         print(f"    failed: {throw}: {reason}")
     print(
@@ -131,7 +119,7 @@ def _cold(planner: ThrowPlanner, accepted) -> None:
         fixed_ok += 1
         fixed_times.append(push.stats.solve_time_s)
         fixed_iters.append(push.stats.iterations)
-    _line("cold, the same without spin, fixed", fixed_times, fixed_iters, fixed_ok, n)
+    line("cold, the same without spin, fixed", fixed_times, fixed_iters, fixed_ok, n)
     print(f"  median ratio wrist / fixed: {np.median(times) / np.median(fixed_times):.2f}")
 
 
@@ -159,8 +147,8 @@ def _warm(planner: ThrowPlanner, accepted) -> None:
             keep[0].append(push.stats.solve_time_s)
             keep[1].append(push.stats.iterations)
     print("warm solves, each from the nearest throw solved before it (alternated):")
-    _line("warm, wrist turning", times, iters, n - len(fail), n)
-    _line(
+    line("warm, wrist turning", times, iters, n - len(fail), n)
+    line(
         "warm, the same without spin, fixed",
         fixed_times,
         fixed_iters,
@@ -197,7 +185,7 @@ def _grid(planner: ThrowPlanner, wrist: PushOptimizer) -> None:
         f"grid of {len(grid_throws())} throws (spins {-SPIN_MAX:g} to {SPIN_MAX:g} rad/s): "
         f"{len(grid)} accepted, refused {dict(refused)}; each warm from the one before:"
     )
-    _line("warm (previous grid point)", times, iters, ok, len(grid))
+    line("warm (previous grid point)", times, iters, ok, len(grid))
 
 
 def main() -> None:

@@ -1,0 +1,30 @@
+"""What the planning benchmarks share: their random throws and their one-line summaries."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.throw import Throw
+
+
+def random_throws(n: int, seed: int, heading: float, spin: float = 0.0) -> list[Throw]:
+    """``n`` throws (seeded): x0 in [1.2, 3.3] m, |y0| <= 0.6 m, U0 in [0.3, 2.7] m/s,
+    |phi0| <= ``heading`` [rad], and |omega0| <= ``spin`` [rad/s] if ``spin`` > 0."""
+    rng = np.random.default_rng(seed)
+    x0, y0 = rng.uniform(1.2, 3.3, n), rng.uniform(-0.6, 0.6, n)
+    speed, phi = rng.uniform(0.3, 2.7, n), rng.uniform(-heading, heading, n)
+    if spin > 0.0:
+        omega = rng.uniform(-spin, spin, n)
+        return [Throw(*row) for row in zip(x0, y0, speed, phi, omega, strict=True)]
+    return [Throw(*row) for row in zip(x0, y0, speed, phi, strict=True)]
+
+
+def line(name: str, times, iters, ok: int, n: int) -> None:
+    """Print one line: the solve times' median, p90 and max, the iterations and the successes."""
+    times, iters = np.asarray(times), np.asarray(iters)
+    print(
+        f"  {name:<34s} median {1e3 * np.median(times):6.1f} ms"
+        f"   p90 {1e3 * np.percentile(times, 90):6.1f} ms   max {1e3 * np.max(times):6.1f} ms"
+        f"   iterations {np.median(iters):3.0f} (p90 {np.percentile(iters, 90):3.0f}, "
+        f"max {np.max(iters):3.0f})   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
+    )
