@@ -3,7 +3,7 @@ rules of play, the frame conversions and the refusal of bad input; the fast mode
 stepped mode, and the study of docs/curl_validation.md.
 
 ``CURLBOT_DC3_STUDY=1 .venv/bin/python -m pytest -q -p no:cacheprovider -s
-tests/sim/test_dc3.py -k test_study`` prints the study's figures (10,000 shots; about 15 min).
+tests/sim/test_dc3.py -k test_study`` prints the study's figures (10,000 shots; about 30 min).
 """
 
 from __future__ import annotations
