@@ -574,6 +574,13 @@ def judge(
     return Verdict(tuple(checks))
 
 
+def _initial_loads(planned_wheel_loads, t0: float) -> np.ndarray | None:
+    """The planned wheel loads (4,) [N] at ``t0``, the base's start in Drake; None without."""
+    if planned_wheel_loads is None:
+        return None
+    return np.asarray(planned_wheel_loads(np.array([t0])), dtype=float)[0]
+
+
 def validate(
     trajectory: Trajectory,
     stones=(),
@@ -641,11 +648,7 @@ def validate(
         meshes=meshes,
         handoff_s=handoff_s,
         ice=ice_model,
-        initial_wheel_loads_n=(
-            None
-            if planned_wheel_loads is None
-            else np.asarray(planned_wheel_loads(np.array([float(trajectory.t[0])])))[0]
-        ),
+        initial_wheel_loads_n=_initial_loads(planned_wheel_loads, float(trajectory.t[0])),
     )
     loads = (
         None
