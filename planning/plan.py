@@ -342,18 +342,22 @@ class ThrowPlanner:
             InfeasibleThrow: for the first violated bound (of the curved push's conditions
                 where the straight start was the only one that failed).
         """
+        return self._curve_refusal(throw)[0]
+
+    def _curve_refusal(self, throw: Throw) -> tuple[bool, InfeasibleThrow | None]:
+        """:meth:`curves`, and the straight push's refusal that made the push curve (if any)."""
         push = self.options.push
         if push == "curved":
             self.check(throw, straight_start=False)
-            return True
+            return True, None
         try:
             self.check(throw)
         except InfeasibleThrow as e:
             if push == "straight" or e.bound != "start_point_on_sheet":
                 raise
             self.check(throw, straight_start=False)
-            return True
-        return False
+            return True, e
+        return False, None
 
     def optimizer_for(self, throw: Throw, curved: bool | None = None) -> PushOptimizer:
         """The push optimiser for ``throw``: the planner's own, or the same NLP with the wrist
@@ -462,8 +466,21 @@ class ThrowPlanner:
         ice the released stone glides on (kept with the plan and in its file)."""
         throw = require_throw(throw)
         ice = _ice_name(ice)
-        curved = self.curves(throw)
-        push = self.solve_push(throw, warm_start, curved)
+        curved, refusal = self._curve_refusal(throw)
+        try:
+            push = self.solve_push(throw, warm_start, curved)
+        except PlanningFailed as e:
+            if refusal is None:
+                raise
+            # the curved push was the fallback of a straight start off the sheet: none exists
+            # either way, so the straight push's refusal stands, the curve's failure with it
+            raise InfeasibleThrow(
+                refusal.bound,
+                refusal.value,
+                refusal.limit,
+                f"{refusal.detail}; and no curved push was found: "
+                f"{e.stats.get('return_status', 'no convergence')}",
+            ) from e
         grasp = self.robot.grasp.arm_angles_rad
         push_seg = KnotSegment(
             "push",

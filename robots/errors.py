@@ -85,12 +85,14 @@ class InfeasibleThrow(CurlbotError, ValueError):
         bound: Name of the violated bound, e.g. ``"wheel_speed"``.
         value: The value the throw needs.
         limit: The limit it exceeds.
+        detail: What the numbers are (may be empty).
     """
 
     def __init__(self, bound: str, value: float, limit: float, detail: str = "") -> None:
         self.bound = bound
         self.value = value
         self.limit = limit
+        self.detail = detail
         message = f"infeasible throw: {bound} needs {value:.6g}, limit is {limit:.6g}"
         if detail:
             message += f" ({detail})"
