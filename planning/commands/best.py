@@ -39,7 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--any-throw",
         action="store_true",
-        help="search every throw, not only those the paper's robot can make",
+        help="search every throw, not only those the robot can make (its limits, footprint "
+        "and braking, with the planner's margins: what `curlbot plan` accepts)",
     )
     p.add_argument(
         "--spins",
@@ -123,7 +124,19 @@ def run(args: argparse.Namespace) -> BestResult:
     check_stones(args.stone)
     noise = " under execution noise" if options.noisy else ""
     progress("best", f"searching the best throw against {len(args.stone)} stone(s){noise}")
-    robot = None if args.any_throw else "paper"
-    best = best_shot(args.stone, options=options, robot=robot, ice=args.ice)
+    if args.any_throw:
+        best = best_shot(args.stone, options=options, robot=None, ice=args.ice)
+    else:  # the robot's own limits (load model, footprint, braking) with the planner's margins
+        from planning.feasibility import robot_limits
+        from planning.plan import DEFAULT_OPTIONS
+
+        best = best_shot(
+            args.stone,
+            options=options,
+            robot=robot_limits(),
+            ice=args.ice,
+            robot_margin=DEFAULT_OPTIONS.margin,
+            side_clearance_m=DEFAULT_OPTIONS.side_clearance_m,
+        )
     progress("best", f"{best.evaluated} throws simulated")
     return BestResult(best)

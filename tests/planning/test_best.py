@@ -178,3 +178,15 @@ def test_best_command_searches_spins_on_an_ice(capsys):
     with pytest.raises(SystemExit) as e:
         main([*argv, "--spins", "0,fast"])
     assert e.value.code == 2 and capsys.readouterr().err.count("error:") == 1
+
+
+def test_the_best_command_offers_a_throw_the_planner_accepts(capsys):
+    """``curlbot best`` searches among the throws the robot can make with the planner's own
+    limits and margins (footprint and braking included): the planner's check accepts its throw."""
+    from planning.plan import ThrowPlanner
+
+    code = main(["best", "--stone", "9.3,0.45,opp", "--stone", "9.6,-0.2,own", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 0
+    t = result["throw"]
+    ThrowPlanner(memory=0).check(Throw(t["x0"], t["y0"], t["speed"], t["heading"], t["spin"]))
