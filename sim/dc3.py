@@ -100,8 +100,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
-from sim.batch import LaneStep, check_contact_grid, run_lanes, simulate_batch
-from sim.ice.dynamics import dynamics_for
+from sim.batch import check_contact_grid, check_max_events, simulate_batch
 from sim.ice.params import FCV1_ICE
 from sim.ice.stepped import (
     DEFAULT_MAX_STEPS,
@@ -110,8 +109,7 @@ from sim.ice.stepped import (
     SteppedResult,
     simulate_stepped,
 )
-from sim.multistone import SimulationResult
-from sim.multistone import _events as recorded_events
+from sim.multistone import SimulationResult, simulate
 from sim.params import Sheet, Stone, real
 
 __all__ = [
@@ -475,7 +473,7 @@ def simulate_shots(
         raise InvalidParameter("contacts", contacts, "True or False")
     grid = check_contact_grid(contact_grid_s)
     if mode == "fast":
-        events = _check_max_events(max_events)
+        events = check_max_events(max_events)
         found = _track(track, a_vx.size)
         return _fast_shots(a_vx, a_vy, a_ccw, lay, width, (events, grid), found, bool(contacts))
     return _stepped_shots(
@@ -597,17 +595,6 @@ def _stepped_contacts(log: SteppedContacts, order: NDArray[np.intp]) -> DC3Conta
     offset[:, to] = sign * log.offset
     velocity[:, to] = sign * log.velocity
     return DC3Contacts(np.stack([i, j], axis=-1), touched, time_s, offset, velocity)
-
-
-def _check_max_events(max_events: int) -> int:
-    """``max_events`` if it is an integer >= 1, else InvalidParameter."""
-    if (
-        isinstance(max_events, bool)
-        or not isinstance(max_events, int | np.integer)
-        or max_events < 1
-    ):
-        raise InvalidParameter("max_events", max_events, "an integer >= 1")
-    return int(max_events)
 
 
 def _track(track: int | None, n: int) -> int | None:
@@ -779,43 +766,17 @@ def _fast_shots(
 
 
 def _fast_run(setup: _FastSetup, q: int, engine: tuple[int, float | None]) -> SimulationResult:
-    """Shot ``q`` of ``setup`` alone through the event engine, its steps recorded, as
-    :func:`sim.multistone.simulate` runs it (its events and exact paths), with ``engine``'s
-    ``max_events`` and ``contact_grid_s`` (which :func:`sim.multistone.simulate` does not take:
-    this is its body on input already checked, with the grid passed on)."""
+    """Shot ``q`` of ``setup`` alone through :func:`sim.multistone.simulate` (its events and
+    exact paths), with ``engine``'s ``max_events`` and ``contact_grid_s``."""
     max_events, grid = engine
-    dynamics = dynamics_for(FCV1_ICE, DC3_STONE)
     p, v, w = setup.position[q], setup.velocity[q], setup.spin[q]
-    steps: list[LaneStep] = []
     try:
-        outcome = run_lanes(
-            p[None], v[None], setup.sheet, DC3_STONE, dynamics, max_events, record=steps,
-            spin=w[None], contact_grid_s=grid,
+        return simulate(
+            p, v, setup.sheet, DC3_STONE, max_events=max_events, spins=w, ice=FCV1_ICE,
+            contact_grid_s=grid,
         )  # fmt: skip
     except EventLimitExceeded as error:
         raise EventLimitExceeded(error.limit, error.time_s, q) from None
-    events, outs = recorded_events(steps, DC3_STONE)
-    return SimulationResult(
-        final_xy=outcome.final_xy[0],
-        in_play=outcome.in_play[0],
-        events=tuple(events),
-        out_events=tuple(outs),
-        rest_time_s=float(outcome.rest_time_s[0]),
-        teams=None,
-        sheet=setup.sheet,
-        stone=DC3_STONE,
-        dynamics=dynamics,
-        event_times_s=np.array([0.0] + [step.time_s for step in steps]),
-        _positions=np.stack([p] + [step.position for step in steps]),
-        _velocities=np.stack([v] + [step.velocity for step in steps]),
-        _spins=np.stack([w] + [_spin_of(step, w) for step in steps]),
-        ice=FCV1_ICE.name,
-    )
-
-
-def _spin_of(step: LaneStep, spin: NDArray) -> NDArray:
-    """The spins of a recorded ``step`` (zeros like ``spin`` if it has none)."""
-    return np.zeros_like(spin) if step.spin is None else step.spin
 
 
 def _fast_contacts(runs: list[SimulationResult], kept: NDArray[np.intp], k: int) -> DC3Contacts:

@@ -211,6 +211,7 @@ def simulate(
     max_events: int = 5_000,
     spins: ArrayLike | None = None,
     ice: IceModel | str | None = None,
+    contact_grid_s: float | None = None,
 ) -> SimulationResult:
     """Simulate M stones from the given state until every stone is at rest or out of play.
 
@@ -227,6 +228,8 @@ def simulate(
         spins: Initial spins (M,) in [rad/s], counter-clockwise positive; default 0.
         ice: An ice model or its registered name (:mod:`sim.ice`); default the paper's ice, on
             which a stone glides straight at ``stone.deceleration_m_s2``. Not with ``dynamics``.
+        contact_grid_s: The step [s] of a stepped simulator whose contact normals to follow
+            (:func:`sim.batch.simulate_batch`); None (default) for the exact normal.
 
     Raises:
         InvalidParameter: Bad shapes, NaN/inf, or a stone out of play at the start (its index
@@ -246,8 +249,9 @@ def simulate(
     labels = None if teams is None else check_teams(teams, len(p))
     steps: list[LaneStep] = []
     outcome = run_lanes(
-        p[None], v[None], sheet, stone, dynamics, max_events, record=steps, spin=w[None]
-    )
+        p[None], v[None], sheet, stone, dynamics, max_events, record=steps, spin=w[None],
+        contact_grid_s=contact_grid_s,
+    )  # fmt: skip
     events, outs = _events(steps, stone)
     gone = {e.index for e in outs}
     for k in np.flatnonzero(~outcome.in_play[0]):
