@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from sim.throw import Throw
@@ -28,3 +30,30 @@ def line(name: str, times, iters, ok: int, n: int) -> None:
         f"   iterations {np.median(iters):3.0f} (p90 {np.percentile(iters, 90):3.0f}, "
         f"max {np.max(iters):3.0f})   success {ok}/{n} ({100.0 * ok / n:.1f} %)"
     )
+
+
+class Planned(NamedTuple):
+    """What planning a list of throws gave: solve times [s], iterations, the failures with
+    their messages, and each plan's dense check (200 samples per segment)."""
+
+    times: list
+    iterations: list
+    failures: list
+    checks: list
+
+
+def plan_all(planner, throws) -> Planned:
+    """Plan each of ``throws`` with ``planner`` and check each plan densely."""
+    from robots.errors import PlanningFailed
+
+    out = Planned([], [], [], [])
+    for throw in throws:
+        try:
+            plan = planner.plan(throw)
+        except PlanningFailed as e:
+            out.failures.append((throw, str(e)))
+            continue
+        out.times.append(plan.solver.solve_time_s)
+        out.iterations.append(plan.solver.iterations)
+        out.checks.append(plan.check(samples_per_segment=200))
+    return out

@@ -28,7 +28,7 @@ import time
 
 import casadi as ca
 import numpy as np
-from _planning_common import line
+from _planning_common import line, plan_all
 from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import OptimizerOptions, PushOptimizer
@@ -100,18 +100,9 @@ def main() -> None:
         f"{N_THROWS} random throws (seed {SEED}): {n} accepted; refused by bound: {dict(refused)}"
     )
 
-    times, iters, failures, worst_ratio, footprint = [], [], [], 0.0, math.inf
-    for throw in accepted:
-        try:
-            plan = planner.plan(throw)
-        except PlanningFailed as e:
-            failures.append((throw, str(e)))
-            continue
-        times.append(plan.solver.solve_time_s)
-        iters.append(plan.solver.iterations)
-        check = plan.check(samples_per_segment=200)
-        worst_ratio = max(worst_ratio, check.max_ratio)
-        footprint = min(footprint, check.footprint_margin_m)
+    times, iters, failures, checks = plan_all(planner, accepted)
+    worst_ratio = max(c.max_ratio for c in checks)
+    footprint = min(c.footprint_margin_m for c in checks)
     print("cold solves (the chosen Ipopt settings, from the straight-push optimum):")
     line("cold", times, iters, n - len(failures), n)
     for throw, reason in failures:

@@ -24,7 +24,7 @@ import math
 import time
 
 import numpy as np
-from _planning_common import line
+from _planning_common import line, plan_all
 from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import PushOptimizer
@@ -89,18 +89,9 @@ def _accepted(planner: ThrowPlanner, throws) -> list[Throw]:
 
 
 def _cold(planner: ThrowPlanner, accepted) -> None:
-    times, iters, failures, worst, spin_err = [], [], [], 0.0, 0.0
-    for throw in accepted:
-        try:
-            plan = planner.plan(throw)
-        except PlanningFailed as e:
-            failures.append((throw, str(e)))
-            continue
-        times.append(plan.solver.solve_time_s)
-        iters.append(plan.solver.iterations)
-        check = plan.check(samples_per_segment=200)
-        worst = max(worst, check.max_ratio)
-        spin_err = max(spin_err, check.release_spin_error_rad_s)
+    times, iters, failures, checks = plan_all(planner, accepted)
+    worst = max(c.max_ratio for c in checks)
+    spin_err = max(c.release_spin_error_rad_s for c in checks)
     n = len(accepted)
     print("cold solves with the wrist turning (from the straight push, the wrist's ramp):")
     line("cold, wrist turning", times, iters, n - len(failures), n)
