@@ -39,7 +39,7 @@ import pinocchio as pin
 
 from planning._segments import KnotSegment, PlanCheck, RetractSegment, Segment, check_segments
 from planning.optimize import PlanningRobot
-from planning.plan import ARM_ACCELERATION_LIMIT_RAD_S2, TurnedRetract, retract_path
+from planning.plan import ARM_ACCELERATION_LIMIT_RAD_S2, retract_path
 from planning.retime import JointLimits, RetimedSegment
 from planning.wheels import wheel_loads
 from planning.wrist import WRIST_JOINT
@@ -153,10 +153,8 @@ def plan_file_segments(plan: PlanFile, robot: PlanningRobot) -> tuple[Segment, .
     arm = build_arm_model(robot.spec, payload=None, geometry=False)
     limits = JointLimits.from_model(arm.model, ARM_ACCELERATION_LIMIT_RAD_S2)
     retimed = retract_path(robot, arm.model, arm.model.createData(), limits)
-    lift = RetractSegment("retract", t[stop], traj.base_pose[stop + 1], retimed)
     turn = float(traj.arm_q[stop, WRIST_JOINT] - robot.grasp.arm_angles_rad[WRIST_JOINT])
-    # a throw with spin leaves the wrist turned (planning.plan.TurnedRetract)
-    retract: Segment = TurnedRetract(lift, turn) if turn != 0.0 else lift
+    retract = RetractSegment("retract", t[stop], traj.base_pose[stop + 1], retimed, turn)
     sample = retract.evaluate(t[stop:])
     rebuilt = np.hstack([sample.base_pose, sample.arm_q, sample.base_rate, sample.arm_dq])
     saved = np.hstack([pos[stop:], rate[stop:]])

@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from planning.retime import RetimedSegment
 from planning.wheels import wheel_force_sum, wheel_traction_ratios
-from planning.wrist import band_torque_n_m
+from planning.wrist import WRIST_JOINT, band_torque_n_m
 from robots.angles import a_from_angle_accelerations, q_from_angles, v_from_angle_rates
 from robots.model import STONE_FRAME
 from sim.params import GRAVITY, Sheet
@@ -125,12 +125,18 @@ class KnotSegment:
 
 
 class RetractSegment:
-    """The base at rest, the arm following a TOPPRA-retimed path from time ``t0`` [s]."""
+    """The base at rest, the arm following a TOPPRA-retimed path from time ``t0`` [s], the
+    wrist (joint 6) turned by ``wrist_turn`` [rad] from the path all along: a throw with spin
+    leaves it turned, and as its axis passes vertically through the handle the same lift with
+    the hand turned about it is the same motion of the arm."""
 
-    def __init__(self, name: str, t0: float, base_pose, retimed: RetimedSegment) -> None:
+    def __init__(
+        self, name: str, t0: float, base_pose, retimed: RetimedSegment, wrist_turn: float = 0.0
+    ) -> None:
         self.name, self.held, self.retimed = name, False, retimed
         self.t0, self.t1 = float(t0), float(t0 + retimed.duration_s)
         self.base_pose = np.asarray(base_pose, dtype=float)
+        self.wrist_turn = float(wrist_turn)
 
     def sample_times(self) -> np.ndarray:
         """The retimed segment's output times, shifted to start at ``t0``."""
@@ -140,6 +146,9 @@ class RetractSegment:
         """The whole body at times ``ts`` [s]: the base still, the arm on its retimed path."""
         ts = np.atleast_1d(ts)
         q, dq, ddq = self.retimed.evaluate(ts - self.t0)
+        if self.wrist_turn != 0.0:
+            q = q.copy()
+            q[:, WRIST_JOINT] += self.wrist_turn
         zeros = np.zeros((ts.size, 3))
         return SegmentSample(np.tile(self.base_pose, (ts.size, 1)), zeros, zeros, q, dq, ddq)
 

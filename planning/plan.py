@@ -48,7 +48,6 @@ from planning._segments import (
     PlanCheck,
     RetractSegment,
     Segment,
-    SegmentSample,
     check_segments,
     sample_series,
 )
@@ -492,8 +491,9 @@ class ThrowPlanner:
         )
         brake_seg = self._brake_segment(push, throw)
         turned = float(brake_seg.pos[-1, 3 + WRIST_JOINT] - grasp[WRIST_JOINT])
-        retract = RetractSegment("retract", brake_seg.t1, brake_seg.pos[-1, :3], self._retract)
-        retract_seg: Segment = TurnedRetract(retract, turned) if turned != 0.0 else retract
+        retract_seg = RetractSegment(
+            "retract", brake_seg.t1, brake_seg.pos[-1, :3], self._retract, turned
+        )
         parts: tuple[Segment, ...] = (push_seg, brake_seg, retract_seg)
         trajectory = self._trajectory(parts, push, throw)
         segments = tuple((p.name, p.t0, p.t1) for p in parts)
@@ -585,34 +585,6 @@ class ThrowPlanner:
             base_velocity=np.vstack(rates),
             arm_dq=np.vstack(dqs),
         )
-
-
-class TurnedRetract:
-    """A retraction with the wrist turned by ``turn`` [rad] from the grasp all along (a throw
-    with spin leaves the wrist turned: joint 6's axis passes through the handle and is vertical
-    there, so the same lift with the hand turned about it is the same motion of the arm).
-
-    Args:
-        retract: The retraction from the grasp (:class:`~planning._segments.RetractSegment`).
-        turn: The wrist's turn [rad].
-    """
-
-    def __init__(self, retract: RetractSegment, turn: float) -> None:
-        self.inner, self.turn = retract, float(turn)
-        self.name, self.held = retract.name, retract.held
-        self.t0, self.t1 = retract.t0, retract.t1
-        self.retimed, self.base_pose = retract.retimed, retract.base_pose
-
-    def sample_times(self) -> np.ndarray:
-        """The retraction's output times [s]."""
-        return self.inner.sample_times()
-
-    def evaluate(self, ts) -> SegmentSample:
-        """The whole body at times ``ts`` [s], the wrist turned by ``turn``."""
-        sample = self.inner.evaluate(ts)
-        q = sample.arm_q.copy()
-        q[:, WRIST_JOINT] += self.turn
-        return sample._replace(arm_q=q)
 
 
 def retract_path(
