@@ -332,7 +332,7 @@ def plan_and_write(
     approach = approach_segment()
     series = plan.series(approach=approach)
     approach_traction = float(np.max(series.traction_ratio[series.segment == 0]))
-    rest = _rest(plan, ice)
+    rest = _rest(plan)
     if paths.plan_file is not None:
         _progress(f"writing the plan file {paths.plan_file}")
         plan.save(outputs.stage(paths.plan_file), approach=approach)
@@ -359,21 +359,16 @@ def plan_and_write(
     )
 
 
-def _rest(plan: ThrowPlan, ice: str) -> np.ndarray:
-    """Where the released stone stops on an empty sheet [m]: the paper's glide (eq 4, 6), or
-    the curled glide of ``ice`` with the release spin."""
+def _rest(plan: ThrowPlan) -> np.ndarray:
+    """Where the released stone stops on an empty sheet [m]: the end of its glide on the plan's
+    ice with its spin (:meth:`ThrowPlan.glide_track`), or the paper's glide (eq 4, 6)."""
     from sim.model import glide_end
 
+    track = plan.glide_track()
+    if track is not None:
+        return np.asarray(track.xy[-1])
     rel = plan.release
-    if ice == "paper":
-        return np.asarray(glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad))
-    from sim.ice import get_ice
-    from sim.multistone import simulate_throw
-    from sim.throw import Throw
-
-    released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, plan.throw.spin)
-    result = simulate_throw(released, np.zeros((0, 2)), plan.sheet, plan.stone, ice=get_ice(ice))
-    return np.asarray(result.final_xy[0])
+    return np.asarray(glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad))
 
 
 def _plot(path, plan, approach, series, throw, target, stones) -> str:
