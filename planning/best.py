@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planning.feasibility import RobotLimits, feasible_mask, paper_robot_limits
+from planning.feasibility import RobotLimits, feasible_mask, paper_robot_limits, robot_limits
 from robots._validate import non_negative
 from robots.errors import InfeasibleThrow, InvalidParameter, ResourceLimitExceeded
 from sim.batch import BATCH_MEMORY_LIMIT_MB, batch_memory_mb, simulate_batch, throws_within
@@ -354,6 +354,11 @@ def _paper_robot() -> RobotLimits:
     return paper_robot_limits()
 
 
+@lru_cache(maxsize=1)
+def _planner_robot() -> RobotLimits:
+    return robot_limits()
+
+
 def best_shot(
     layout: Sequence[tuple[float, float, str]],
     *,
@@ -362,8 +367,6 @@ def best_shot(
     sheet: Sheet = PAPER_SHEET,
     stone: Stone = PAPER_STONE,
     ice: IceModel | str | None = None,
-    robot_margin: float = 0.0,
-    side_clearance_m: float = 0.0,
 ) -> BestShot:
     """Find the throw that maximises the (expected) score for the team about to throw.
 
@@ -373,16 +376,16 @@ def best_shot(
         options: Search settings, including the execution noise.
         robot: Only throws that pass the robot's necessary conditions
             (:func:`planning.feasibility.feasible_mask`: wheel speed, traction over the push, start
-            and release on the sheet) are considered; ``"paper"`` (default) for the paper's robot,
-            None to search every throw regardless of the robot.
+            and release on the sheet) are considered; ``"paper"`` (default) for the paper's robot
+            (equal wheel loads, no footprint), ``"planner"`` for the robot's own limits
+            (:func:`planning.feasibility.robot_limits`: load model, footprint, braking, spin)
+            with the planner's margins (``OptimizerOptions.margin`` and ``side_clearance_m``):
+            the throws :func:`planning.plan_throw` accepts; a RobotLimits without margins; None
+            to search every throw regardless of the robot.
         sheet: Sheet parameters.
         stone: Stone parameters.
         ice: The ice the stones glide on (an ice model or its name, :func:`sim.ice.get_ice`);
             None for the paper's.
-        robot_margin: The relative margin kept from the robot's traction (and spin) limits,
-            as :func:`planning.feasibility.feasible_mask` takes it (the planner keeps
-            ``OptimizerOptions.margin``); the wheel-speed limit is kept exactly.
-        side_clearance_m: The distance [m] the robot's footprint keeps from the side lines.
 
     Returns:
         BestShot with the best throw, its nominal score (the end's score if it stopped after
@@ -397,11 +400,6 @@ def best_shot(
         InfeasibleThrow: no throw of the search range passes the robot's conditions.
     """
     problem, rng = _search_problem(layout, options, robot, sheet, stone, ice)
-    clearance = (
-        non_negative("robot_margin", real("robot_margin", robot_margin)),
-        non_negative("side_clearance_m", real("side_clearance_m", side_clearance_m)),
-    )
-    problem = problem._replace(clearance=clearance)
     pool, expected, objective, evaluated = _search(problem, rng)
     order = np.argsort(-objective, kind="stable")[: max(options.refine_keep, 1)]
     order = order[np.isfinite(objective[order])]
@@ -439,12 +437,20 @@ def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone, ice=None
         raise InvalidParameter("options", type(options).__name__, "a SearchOptions")
     require_sheet(sheet)
     require_stone(stone)
+    clearance = (0.0, 0.0)
     if isinstance(robot, str):
-        if robot != "paper":
-            raise InvalidParameter("robot", robot, "'paper', a RobotLimits or None")
-        robot = _paper_robot()
+        if robot not in ("paper", "planner"):
+            raise InvalidParameter("robot", robot, "'paper', 'planner', a RobotLimits or None")
+        if robot == "planner":
+            from planning.optimize import OptimizerOptions
+
+            defaults = OptimizerOptions()
+            clearance = (defaults.margin, defaults.side_clearance_m)
+        robot = _paper_robot() if robot == "paper" else _planner_robot()
     elif robot is not None and not isinstance(robot, RobotLimits):
-        raise InvalidParameter("robot", type(robot).__name__, "'paper', a RobotLimits or None")
+        raise InvalidParameter(
+            "robot", type(robot).__name__, "'paper', 'planner', a RobotLimits or None"
+        )
     xy, teams = _layout(layout)
     total = options.throws()
     if total > options.max_throws:
@@ -481,7 +487,8 @@ def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone, ice=None
     else:
         noise = np.zeros((1, 2))
     model = None if ice is None else get_ice(ice) if isinstance(ice, str) else ice
-    return _Problem(xy, teams, sheet, stone, options, noise, robot, per_call, model), rng
+    problem = _Problem(xy, teams, sheet, stone, options, noise, robot, per_call, model, clearance)
+    return problem, rng
 
 
 def _search(problem: _Problem, rng: np.random.Generator):

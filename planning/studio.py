@@ -146,14 +146,6 @@ def _studio_ice(ice: str) -> str:
     return ice
 
 
-@functools.lru_cache(maxsize=1)
-def _planner_limits():
-    """The robot's limits as the planner checks them (load model, footprint, braking)."""
-    from planning.feasibility import robot_limits
-
-    return robot_limits()
-
-
 def validate_in_drake(
     throw: Throw, layout: Sequence[tuple[float, float, str]], *, ice: str = "paper"
 ):
@@ -446,18 +438,13 @@ class Studio:
         throw = Throw(self.sheet.throw_line_m, *values)
         try:
             if button == BEST_BUTTON:
-                # among the throws the planner accepts (the robot's limits, its margins)
-                from planning.plan import DEFAULT_OPTIONS
-
-                best = best_shot(
+                best = best_shot(  # among the throws the planner accepts
                     self.layout,
                     options=self._search_options,
-                    robot=_planner_limits(),
+                    robot="planner",
                     sheet=self.sheet,
                     stone=self.stone,
                     ice=self._ice_model,
-                    robot_margin=DEFAULT_OPTIONS.margin,
-                    side_clearance_m=DEFAULT_OPTIONS.side_clearance_m,
                 )
                 self._pending.append(
                     f"best shot scores {best.score:+d} ({best.evaluated} throws tried)"

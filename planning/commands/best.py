@@ -124,19 +124,7 @@ def run(args: argparse.Namespace) -> BestResult:
     check_stones(args.stone)
     noise = " under execution noise" if options.noisy else ""
     progress("best", f"searching the best throw against {len(args.stone)} stone(s){noise}")
-    if args.any_throw:
-        best = best_shot(args.stone, options=options, robot=None, ice=args.ice)
-    else:  # the robot's own limits (load model, footprint, braking) with the planner's margins
-        from planning.feasibility import robot_limits
-        from planning.plan import DEFAULT_OPTIONS
-
-        best = best_shot(
-            args.stone,
-            options=options,
-            robot=robot_limits(),
-            ice=args.ice,
-            robot_margin=DEFAULT_OPTIONS.margin,
-            side_clearance_m=DEFAULT_OPTIONS.side_clearance_m,
-        )
+    robot = None if args.any_throw else "planner"  # the throws plan accepts
+    best = best_shot(args.stone, options=options, robot=robot, ice=args.ice)
     progress("best", f"{best.evaluated} throws simulated")
     return BestResult(best)

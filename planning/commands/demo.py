@@ -88,8 +88,6 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoR
     from planning.best import SearchOptions, best_shot
     from planning.commands import plan as plan_command
     from planning.commands import validate as validate_command
-    from planning.feasibility import robot_limits
-    from planning.plan import DEFAULT_OPTIONS
     from sim.multistone import simulate_throw
     from sim.plot import plot_shot
     from sim.scoring import score
@@ -105,15 +103,8 @@ def _demo(outputs: Outputs, files: dict[str, pathlib.Path], plan_paths) -> DemoR
         f"best-shot search against {len(DEMO_LAYOUT)} stones on the {DEMO_ICE} ice, spins "
         f"{', '.join(f'{w:+g}' for w in DEMO_SPINS)} rad/s (batch simulator)",
     )
-    # the robot's own limits (load model, footprint, braking) with the planner's margins
-    o = DEFAULT_OPTIONS
-    best = best_shot(
-        DEMO_LAYOUT,
-        options=SearchOptions(spins=DEMO_SPINS),
-        robot=robot_limits(),
-        ice=DEMO_ICE,
-        robot_margin=o.margin,
-        side_clearance_m=o.side_clearance_m,
+    best = best_shot(  # among the throws the planner accepts
+        DEMO_LAYOUT, options=SearchOptions(spins=DEMO_SPINS), robot="planner", ice=DEMO_ICE
     )
     throw = best.throw
     _progress(1, f"best throw scores {best.score:+d} ({best.evaluated} throws simulated)")

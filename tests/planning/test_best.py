@@ -134,16 +134,13 @@ def test_with_spin_on_a_curling_ice_the_best_shot_curls_around_the_guards():
     planner's margins): on the paper's ice no throw scores; on paper_curl, searching spins of
     -0.6, 0 and 0.6 rad/s, the best throw scores +1 with a spin (it curls around the guards),
     and the same throw released without spin does not score."""
-    from planning.feasibility import robot_limits
     from planning.layouts import GUARDED_LAYOUT
     from sim import score, simulate_throw
 
-    robot = robot_limits()
-    kw = dict(robot=robot, robot_margin=1e-3, side_clearance_m=1e-3)
     options = SearchOptions(grid=(9, 31, 41))
-    assert best_shot(GUARDED_LAYOUT, options=options, **kw).score <= 0
+    assert best_shot(GUARDED_LAYOUT, options=options, robot="planner").score <= 0
     spun = SearchOptions(grid=(9, 31, 41), spins=(-0.6, 0.0, 0.6))
-    best = best_shot(GUARDED_LAYOUT, options=spun, ice="paper_curl", **kw)
+    best = best_shot(GUARDED_LAYOUT, options=spun, ice="paper_curl", robot="planner")
     assert best.score == 1 and best.throw.spin != 0.0
     layout = np.array([(x, y) for x, y, _ in GUARDED_LAYOUT])
     teams = ["own"] + [t for *_, t in GUARDED_LAYOUT]
