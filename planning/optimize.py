@@ -422,16 +422,6 @@ class PlanningRobot:
         return np.r_[support.linear, support.angular, tau[3:]]
 
 
-def line_origin(throw: Throw, handle_distance_m: float, sheet: Sheet) -> LineState:
-    """The base at rest where a straight push along phi0 would start (eq 31), wherever that is
-    (on the sheet or not): the origin of the push's line frame."""
-    d = push_length_m(throw, sheet)
-    phi = throw.heading
-    ys = throw.y0 - d * math.sin(phi)
-    l_bh = handle_distance_m
-    return LineState(sheet.start_line_m - l_bh * math.cos(phi), ys - l_bh * math.sin(phi), phi, 0.0)
-
-
 def _local_rates(pose, rate, acc, lib=ca):
     """Base-axis velocity and Pinocchio acceleration of the planar joint from plain rates."""
     c, s = lib.cos(pose[2]), lib.sin(pose[2])
@@ -734,11 +724,6 @@ class PushOptimizer:
         self._nlp = problem
         self._solver_cold = self._nlpsol(problem, warm=False)
         self._warm_solver: ca.Function | None = None
-
-    @property
-    def warm_solver_built(self) -> bool:
-        """Whether the warm-start solver exists yet (it is built on the first warm start)."""
-        return self._warm_solver is not None
 
     def _solver_warm(self) -> ca.Function:
         """Ipopt with warm-start options, built on first use (about as long as the build of the
@@ -1094,7 +1079,7 @@ class PushOptimizer:
             raise InvalidParameter("throw.speed", throw.speed, ">= 0.05 m/s to plan a push")
         l_bh = self.robot.spec.handle_distance_m
         if self._curved:  # the line's origin, wherever it lies; the start pose is optimised
-            start = line_origin(throw, l_bh, self.sheet)
+            start = start_line_state(throw, l_bh, self.sheet, None)
         else:
             start = start_line_state(throw, l_bh, self.sheet, self.robot.stone.radius_m)
         end = throw_line_state(throw, l_bh)

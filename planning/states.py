@@ -131,7 +131,7 @@ def start_line_state(
     throw: Throw,
     handle_distance_m: float,
     sheet: Sheet = PAPER_SHEET,
-    stone_radius_m: float = PAPER_STONE.radius_m,
+    stone_radius_m: float | None = PAPER_STONE.radius_m,
 ) -> LineState:
     """The base state, at rest, when the stone is on the start line (eq 31, derived above).
 
@@ -139,13 +139,18 @@ def start_line_state(
         throw: The stone's release state.
         handle_distance_m: l_b-h in [m].
         sheet: The sheet (start line l_start, width).
-        stone_radius_m: Stone radius in [m], for the on-sheet check.
+        stone_radius_m: Stone radius in [m], for the on-sheet check; None for no check (the
+            origin of a curved push's line frame, wherever it lies).
 
     Raises:
-        InfeasibleThrow: see :func:`stone_start_xy`.
+        InfeasibleThrow: see :func:`stone_start_xy` (with a radius).
     """
     throw = require_throw(throw)
     l_bh = positive("handle_distance_m", handle_distance_m)
-    xs, ys = stone_start_xy(throw, sheet, stone_radius_m)
+    if stone_radius_m is None:
+        xs = sheet.start_line_m
+        ys = throw.y0 - push_length_m(throw, sheet) * math.sin(throw.heading)
+    else:
+        xs, ys = stone_start_xy(throw, sheet, stone_radius_m)
     phi = throw.heading
     return LineState(xs - l_bh * math.cos(phi), ys - l_bh * math.sin(phi), phi, 0.0)
