@@ -49,7 +49,7 @@ def grid_throws() -> list[Throw]:
 
 def _builds(planner: ThrowPlanner) -> PushOptimizer:
     """Build the wrist's NLP and the fixed arm's again, alternately, best of 3 each."""
-    wrist_opts = dataclasses.replace(planner.options, arm="wrist")
+    wrist_opts = planner.optimizer_for(Throw(3.3, 0.0, 1.0, 0.0, SPIN_MAX)).options
     times: dict[str, list[float]] = {"wrist": [], "fixed": []}
     warm: dict[str, list[float]] = {"wrist": [], "fixed": []}
     wrist = None
@@ -57,14 +57,20 @@ def _builds(planner: ThrowPlanner) -> PushOptimizer:
         for arm, opts in (("wrist", wrist_opts), ("fixed", planner.options)):
             opt = PushOptimizer(planner.robot, planner.sheet, opts)
             times[arm].append(opt.build_time_s)
-            opt._solver_warm()  # the warm-start solver, built on the first warm start
+            if opts.solver == "ipopt":  # its warm-start solver, built on the first warm start
+                opt._solver_warm()
             warm[arm].append(float(opt.warm_build_time_s or 0.0))
             wrist = opt if arm == "wrist" else wrist
     best_w, best_f = min(times["wrist"]), min(times["fixed"])
     print(
         f"build (best of 3, alternated): wrist turning {best_w:.2f} s, arm fixed {best_f:.2f} s "
-        f"(ratio {best_w / best_f:.2f}); the warm-start solver on the first warm start: "
-        f"{min(warm['wrist']):.2f} s and {min(warm['fixed']):.2f} s; N = {planner.options.n_knots}"
+        f"(ratio {best_w / best_f:.2f}); the warm-start solver on the first warm start "
+        f"(Ipopt's; fatrop takes none): {min(warm['wrist']):.2f} s and "
+        f"{min(warm['fixed']):.2f} s"
+    )
+    print(
+        f"  wrist turning: {wrist_opts.solver}, N = {wrist_opts.n_knots}; arm fixed: "
+        f"{planner.options.solver}, N = {planner.options.n_knots}"
     )
     assert wrist is not None
     return wrist
@@ -184,7 +190,7 @@ def main() -> None:
     planner = ThrowPlanner(memory=0)
     print(f"planner built in {time.perf_counter() - t0:.2f} s")
     wrist = _builds(planner)
-    planner._spin_optimizer = wrist
+    planner._optimizers["wrist", False] = wrist
     accepted = _accepted(planner, random_throws())
     _cold(planner, accepted)
     _warm(planner, accepted)

@@ -67,12 +67,14 @@ previous solution's primal and dual values; in the scaled variables a solution d
 w_T d^2 / U0^4 and on U0^2 / (2 d a_max) (and on the side lines where those bind), so a throw
 close in these two numbers is a close start, whatever its speed or length.
 
-Solvers: Ipopt (default; exact Hessian, MUMPS) or fatrop (stage-wise structure), chosen by name.
+Solvers: Ipopt (default; exact Hessian, MUMPS) or fatrop (stage-wise structure, the same small
+barrier on a straight push; Ipopt takes a throw it fails on), chosen by name.
 The NLP is built once; :meth:`PushOptimizer.solve` re-solves it for a new throw.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -296,8 +298,9 @@ class SolverStats:
         solve_time_s: Wall time of the solve call in [s].
         objective: Final objective value.
         warm_started: Whether a previous solution seeded it.
-        after_failures: How many solves from other starts failed before this one (the
-            planner falls back from a failed warm start to a cold one).
+        after_failures: How many solves failed before this one: from other starts (the
+            planner falls back from a failed warm start to a cold one) or, from the same start,
+            with fatrop (Ipopt then solves it; ``solver`` names the one that did).
     """
 
     solver: str
@@ -724,6 +727,7 @@ class PushOptimizer:
         self._nlp = problem
         self._solver_cold = self._nlpsol(problem, warm=False)
         self._warm_solver: ca.Function | None = None
+        self._fallback: ca.Function | None = None
 
     def _solver_warm(self) -> ca.Function:
         """Ipopt with warm-start options, built on first use (about as long as the build of the
@@ -907,10 +911,16 @@ class PushOptimizer:
             effort += o.arm_weight * arm[2] ** 2
         return effort
 
-    def _nlpsol(self, nlp: dict, warm: bool) -> ca.Function:
+    def _solver_fallback(self) -> ca.Function:
+        """Ipopt's cold solver, for a throw fatrop fails on; built on first use."""
+        if self._fallback is None:
+            self._fallback = self._nlpsol(self._nlp, warm=False, solver="ipopt")
+        return self._fallback
+
+    def _nlpsol(self, nlp: dict, warm: bool, solver: str | None = None) -> ca.Function:
         o = self.options
         opts: dict[str, bool | int | float | str | list[bool]]
-        if o.solver == "fatrop":
+        if (solver or o.solver) == "fatrop":
             opts = {
                 "structure_detection": "auto",
                 "print_time": False,
@@ -920,6 +930,8 @@ class PushOptimizer:
                 "fatrop.tol": o.tol,
                 "fatrop.max_iter": o.max_iter,
             }
+            if not self._curved:  # a close start, as for Ipopt: a small barrier, kept inside
+                opts.update({"fatrop.mu_init": 1e-5, "fatrop.bound_push": 1e-9})
             return ca.nlpsol("push_fatrop", "fatrop", nlp, opts)
         opts = {
             "print_time": False,
@@ -1090,7 +1102,7 @@ class PushOptimizer:
         lbx, ubx = self._bounds(t_unit, spin, turn)
         p = np.array([d, u0, throw.heading, start.y])
         args = dict(p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
-        # fatrop's interior point has no warm-start option here: it always starts from the
+        # fatrop takes no multipliers (nor a warm-start option): it always starts from the
         # straight-push guess, which is already close.
         if (
             warm_start is not None
@@ -1111,12 +1123,31 @@ class PushOptimizer:
             if self._curved:
                 guess = self._curve_guess(guess, throw, start, d)
             args.update(x0=guess)
+        result, stats, st = self._run(solver, self.options.solver, args, t_unit)
+        if not stats.success and self.options.solver == "fatrop":
+            # fatrop fails on a few throws Ipopt solves from the same start: Ipopt takes them
+            result, again, st = self._run(self._solver_fallback(), "ipopt", args, t_unit)
+            stats = dataclasses.replace(
+                again, solve_time_s=stats.solve_time_s + again.solve_time_s, after_failures=1
+            )
+        if not stats.success:
+            raise PlanningFailed(
+                f"the push optimisation did not converge for {throw}: {stats.return_status} "
+                f"after {stats.iterations} iterations",
+                {**st, "solve_time_s": stats.solve_time_s},
+            )
+        w = np.array(result["x"]).ravel()
+        return self._solution(w, result, throw, start, end, stats)
+
+    def _run(self, solver: ca.Function, name: str, args: dict, t_unit: float):
+        """Call ``solver`` (named ``name``) on ``args``: its result, :class:`SolverStats` and
+        the solver's own statistics."""
         t0 = time.perf_counter()
         result = solver(**args)
         elapsed = time.perf_counter() - t0
         st = solver.stats()
         stats = SolverStats(
-            self.options.solver,
+            name,
             bool(st.get("success", False)),
             str(st.get("return_status", "")),
             int(st.get("iter_count", -1)),
@@ -1124,14 +1155,7 @@ class PushOptimizer:
             float(result["f"]) * self.options.time_weight * t_unit,
             solver is self._warm_solver,
         )
-        if not stats.success:
-            raise PlanningFailed(
-                f"the push optimisation did not converge for {throw}: {stats.return_status} "
-                f"after {stats.iterations} iterations",
-                {**st, "solve_time_s": elapsed},
-            )
-        w = np.array(result["x"]).ravel()
-        return self._solution(w, result, throw, start, end, stats)
+        return result, stats, st
 
     def _solution(self, w, result, throw: Throw, start, end, stats) -> PushSolution:
         """Map the scaled line-frame solution back to the sheet frame."""

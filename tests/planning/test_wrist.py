@@ -202,3 +202,38 @@ def test_band_torque_of_a_slowly_turning_stone_is_its_series(spin):
     slow = -STONE.friction_force_n * BAND**2 * spin / (2.0 * 0.75)
     assert float(band_torque_n_m(0.75, spin, STONE)) == pytest.approx(slow, rel=1e-6)
     assert float(band_torque_n_m(0.75, spin, STONE)) == pytest.approx(exact, rel=1e-2)
+
+
+def test_the_planners_spin_nlp_is_fatrops_and_ipopt_takes_what_fatrop_fails():
+    """A planner with the arm fixed plans a throw with spin with :data:`SPIN_NLP` (fatrop, 30
+    intervals). Where fatrop fails (here: stopped after one iteration) Ipopt solves the same
+    NLP from the same start, to Ipopt's own optimum (objective to 1e-9 relative), and the
+    stats say so."""
+    import dataclasses
+
+    import casadi as ca
+
+    from planning.optimize import PushOptimizer
+    from planning.plan import SPIN_NLP
+
+    planner = ThrowPlanner(memory=0)
+    throw = Throw(3.3, 0.1, 1.2, 0.02, 0.6)
+    spin_nlp = planner.optimizer_for(throw)
+    assert (spin_nlp.options.solver, spin_nlp.options.n_knots) == (
+        SPIN_NLP["solver"],
+        SPIN_NLP["n_knots"],
+    )
+    solved = spin_nlp.solve(throw)
+    assert solved.stats.solver == "fatrop" and solved.stats.after_failures == 0
+    crippled = PushOptimizer(planner.robot, planner.sheet, spin_nlp.options)
+    opts = {"structure_detection": "auto", "expand": True, "print_time": False}
+    opts["equality"] = [bool(e) for e in crippled._lbg == crippled._ubg]
+    opts.update({"fatrop.print_level": 0, "fatrop.max_iter": 1})
+    crippled._solver_cold = ca.nlpsol("one_step", "fatrop", crippled._nlp, opts)
+    taken = crippled.solve(throw)
+    assert taken.stats.solver == "ipopt" and taken.stats.after_failures == 1
+    ipopt = PushOptimizer(
+        planner.robot, planner.sheet, dataclasses.replace(spin_nlp.options, solver="ipopt")
+    ).solve(throw)
+    assert taken.stats.objective == pytest.approx(ipopt.stats.objective, rel=1e-9)
+    assert solved.stats.objective == pytest.approx(ipopt.stats.objective, rel=1e-6)
