@@ -93,7 +93,7 @@ the straight push's acceleration limit a constant acceleration uses. The planner
 from the solved throw nearest in these."""
 DEFAULT_OPTIONS = OptimizerOptions()
 """The optimiser settings :func:`plan_throw` uses unless told otherwise."""
-SPIN_NLP = {"n_knots": 30, "solver": "fatrop"}
+SPIN_NLP_KNOTS, SPIN_NLP_SOLVER = 30, "fatrop"
 """What a planner with the arm fixed changes in its options for the straight push of a throw
 with spin (the wrist's NLP, ``arm="wrist"``): 30 intervals, solved by fatrop (Ipopt where fatrop
 fails). Its evaluations cost about twice the fixed arm's per interval, and fatrop's stage-wise
@@ -367,8 +367,9 @@ class ThrowPlanner:
     def optimizer_for(self, throw: Throw, curved: bool | None = None) -> PushOptimizer:
         """The push optimiser for ``throw``: the planner's own, or the same NLP with the wrist
         turning (a throw with spin on a planner with the arm fixed, ``arm="wrist"``, with
-        :data:`SPIN_NLP` for a straight push) or with the push curved (``curved``; None: as the
-        planner's options say), each built on first use (about two seconds).
+        :data:`SPIN_NLP_KNOTS` and :data:`SPIN_NLP_SOLVER` for a straight push) or with the
+        push curved (``curved``; None: as the planner's options say), each built on first use
+        (about two seconds).
 
         Raises:
             InvalidParameter: for a throw with spin and ``options.arm == "free"`` (the free
@@ -387,7 +388,9 @@ class ThrowPlanner:
             push = "curved" if curved else "straight"
             options = dataclasses.replace(self.options, arm=arm, push=push)
             if arm != self.options.arm and not curved:
-                options = dataclasses.replace(options, **SPIN_NLP)
+                options = dataclasses.replace(
+                    options, n_knots=SPIN_NLP_KNOTS, solver=SPIN_NLP_SOLVER
+                )
             self._optimizers[key] = PushOptimizer(self.robot, self.sheet, options)
         return self._optimizers[key]
 

@@ -205,24 +205,21 @@ def test_band_torque_of_a_slowly_turning_stone_is_its_series(spin):
 
 
 def test_the_planners_spin_nlp_is_fatrops_and_ipopt_takes_what_fatrop_fails():
-    """A planner with the arm fixed plans a throw with spin with :data:`SPIN_NLP` (fatrop, 30
-    intervals). Where fatrop fails (here: stopped after one iteration) Ipopt solves the same
-    NLP from the same start, to Ipopt's own optimum (objective to 1e-9 relative), and the
-    stats say so."""
+    """A planner with the arm fixed plans a throw with spin with fatrop on 30 intervals
+    (``SPIN_NLP_SOLVER``, ``SPIN_NLP_KNOTS``). Where fatrop fails (here: stopped after one
+    iteration) Ipopt solves the same NLP from the same start, to Ipopt's own optimum
+    (objective to 1e-9 relative), and the stats say so."""
     import dataclasses
 
     import casadi as ca
 
     from planning.optimize import PushOptimizer
-    from planning.plan import SPIN_NLP
+    from planning.plan import SPIN_NLP_KNOTS, SPIN_NLP_SOLVER
 
     planner = ThrowPlanner(memory=0)
     throw = Throw(3.3, 0.1, 1.2, 0.02, 0.6)
     spin_nlp = planner.optimizer_for(throw)
-    assert (spin_nlp.options.solver, spin_nlp.options.n_knots) == (
-        SPIN_NLP["solver"],
-        SPIN_NLP["n_knots"],
-    )
+    assert (spin_nlp.options.solver, spin_nlp.options.n_knots) == (SPIN_NLP_SOLVER, SPIN_NLP_KNOTS)
     solved = spin_nlp.solve(throw)
     assert solved.stats.solver == "fatrop" and solved.stats.after_failures == 0
     crippled = PushOptimizer(planner.robot, planner.sheet, spin_nlp.options)
