@@ -34,12 +34,14 @@ def line(name: str, times, iters, ok: int, n: int) -> None:
 
 class Planned(NamedTuple):
     """What planning a list of throws gave: solve times [s], iterations, the failures with
-    their messages, and each plan's dense check (200 samples per segment)."""
+    their messages, each plan's dense check (200 samples per segment) and how many plans were
+    solved only after another solve had failed (``SolverStats.after_failures``)."""
 
     times: list
     iterations: list
     failures: list
     checks: list
+    rescued: int = 0
 
 
 def plan_all(planner, throws) -> Planned:
@@ -47,6 +49,7 @@ def plan_all(planner, throws) -> Planned:
     from robots.errors import PlanningFailed
 
     out = Planned([], [], [], [])
+    rescued = 0
     for throw in throws:
         try:
             plan = planner.plan(throw)
@@ -56,4 +59,5 @@ def plan_all(planner, throws) -> Planned:
         out.times.append(plan.solver.solve_time_s)
         out.iterations.append(plan.solver.iterations)
         out.checks.append(plan.check(samples_per_segment=200))
-    return out
+        rescued += plan.solver.after_failures > 0
+    return out._replace(rescued=rescued)

@@ -100,7 +100,7 @@ def main() -> None:
         f"{N_THROWS} random throws (seed {SEED}): {n} accepted; refused by bound: {dict(refused)}"
     )
 
-    times, iters, failures, checks = plan_all(planner, accepted)
+    times, iters, failures, checks, _ = plan_all(planner, accepted)
     worst_ratio = max(c.max_ratio for c in checks)
     footprint = min(c.footprint_margin_m for c in checks)
     print("cold solves (the chosen Ipopt settings, from the straight-push optimum):")

@@ -2,8 +2,9 @@
 
 One run measures, side by side (the machine is shared and noisy; compare within a run):
 
-* build time of the push optimiser with the wrist turning (``arm="wrist"``) beside the fixed
-  arm's (both Ipopt, the chosen configuration, cold and warm solvers);
+* build time of the push optimiser with the wrist turning (``arm="wrist"``, as the planner
+  makes it: ``planning.plan.SPIN_NLP_SOLVER`` on ``SPIN_NLP_KNOTS`` intervals) beside the fixed
+  arm's (Ipopt, N = 50, cold and warm solvers);
 * 1,000 random throws (fixed seed: release x0 in [1.2, 3.3] m, |y0| <= 0.6 m, U0 in
   [0.3, 2.7] m/s, |phi0| <= 0.15 rad, omega0 in [-0.8, 0.8] rad/s), each through the planner's
   feasibility check; the refused ones counted by bound (every refusal names one);
@@ -13,7 +14,8 @@ One run measures, side by side (the machine is shared and noisy; compare within 
 * the same throws without spin through the fixed arm's NLP, cold, in the same run;
 * the same throws planned in sequence warm, each from the nearest throw solved before it;
 * a grid of 6 speeds x 5 release y x 4 headings x 5 spins in [-0.8, 0.8] from the throw line,
-  the accepted throws solved in order, each warm from the one before.
+  the accepted throws solved in order, each warm from the one before; then the same with the
+  wrist's NLP on the fixed arm's settings (Ipopt, N = 50, warm starts with multipliers).
 """
 
 from __future__ import annotations
@@ -95,12 +97,13 @@ def _accepted(planner: ThrowPlanner, throws) -> list[Throw]:
 
 
 def _cold(planner: ThrowPlanner, accepted) -> None:
-    times, iters, failures, checks = plan_all(planner, accepted)
+    times, iters, failures, checks, rescued = plan_all(planner, accepted)
     worst = max(c.max_ratio for c in checks)
     spin_err = max(c.release_spin_error_rad_s for c in checks)
     n = len(accepted)
     print("cold solves with the wrist turning (from the straight push, the wrist's ramp):")
     line("cold, wrist turning", times, iters, n - len(failures), n)
+    print(f"  solved only after a failed solve (fatrop's, taken by Ipopt): {rescued}")
     for throw, reason in failures:
         print(f"    failed: {throw}: {reason}")
     print(
@@ -158,6 +161,9 @@ def _warm(planner: ThrowPlanner, accepted) -> None:
 
 
 def _grid(planner: ThrowPlanner, wrist: PushOptimizer) -> None:
+    ipopt = PushOptimizer(
+        planner.robot, planner.sheet, dataclasses.replace(planner.options, arm="wrist")
+    )
     grid, refused = [], collections.Counter()
     for throw in grid_throws():
         try:
@@ -166,23 +172,36 @@ def _grid(planner: ThrowPlanner, wrist: PushOptimizer) -> None:
             refused[e.bound] += 1
             continue
         grid.append(throw)
-    times, iters, ok, previous = [], [], 0, None
-    for throw in grid:
-        try:
-            push = wrist.solve(throw, warm_start=previous)
-        except PlanningFailed:
-            previous = None
-            continue
-        ok += 1
-        if previous is not None:
-            times.append(push.stats.solve_time_s)
-            iters.append(push.stats.iterations)
-        previous = push
     print(
         f"grid of {len(grid_throws())} throws (spins {-SPIN_MAX:g} to {SPIN_MAX:g} rad/s): "
         f"{len(grid)} accepted, refused {dict(refused)}; each warm from the one before:"
     )
-    line("warm (previous grid point)", times, iters, ok, len(grid))
+    medians = []
+    for name, opt in (("the planner's", wrist), ("Ipopt, N = 50", ipopt)):
+        times, iters, ok, rescued = _in_order(opt, grid)
+        line(f"warm (previous point), {name}", times, iters, ok, len(grid))
+        print(f"  solved by Ipopt after fatrop failed: {rescued}")
+        medians.append(np.median(times))
+    print(f"  median ratio planner's / Ipopt N = 50: {medians[0] / medians[1]:.2f}")
+
+
+def _in_order(opt: PushOptimizer, grid: list[Throw]):
+    """Solve ``grid`` in order, each from the one before: the warm solves' times and
+    iterations, the successes, and how many fatrop left to Ipopt."""
+    times, iters, ok, rescued, previous = [], [], 0, 0, None
+    for throw in grid:
+        try:
+            push = opt.solve(throw, warm_start=previous)
+        except PlanningFailed:
+            previous = None
+            continue
+        ok += 1
+        rescued += push.stats.after_failures > 0
+        if previous is not None:
+            times.append(push.stats.solve_time_s)
+            iters.append(push.stats.iterations)
+        previous = push
+    return times, iters, ok, rescued
 
 
 def main() -> None:
