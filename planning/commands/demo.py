@@ -242,11 +242,13 @@ class DemoResult:
         check = self.planned.check
         lines = [
             f"best shot: y0 = {t.y0:.4f} m, U0 = {t.speed:.4f} m/s, phi0 = {t.heading:.5f} "
-            f"rad -> score {self.best.score:+d} (analytic), {self.drake_score:+d} (Drake)",
+            f"rad, omega0 = {t.spin:+.2f} rad/s -> score {self.best.score:+d} (analytic), "
+            f"{self.drake_score:+d} (Drake)",
             f"plan: release at t = {self.planned.plan.release_time_s:.2f} s, peak traction "
             f"{check.traction_ratio:.3f} of the limit",
             f"Drake: release speed error {100 * v['release']['speed_rel_error']:+.3f} %, heading "
-            f"error {v['release']['heading_error_rad']:+.1e} rad; rest positions within "
+            f"error {v['release']['heading_error_rad']:+.1e} rad, spin error "
+            f"{v['release']['spin_error_rad_s']:+.1e} rad/s; rest positions within "
             f"{v['max_final_error_m'] * 100:.1f} cm of the model from Drake's release",
             f"done in {self.wall_time_s:.1f} s; files:",
         ]
