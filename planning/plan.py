@@ -426,7 +426,8 @@ class ThrowPlanner:
         warm_start: ThrowPlan | PushSolution | None = None,
         curved: bool | None = None,
     ) -> PushSolution:
-        """Optimise the push of an accepted throw: warm, then cold, then from the neighbour.
+        """Optimise the push of an accepted throw: warm, then cold, then from the neighbour
+        (with Ipopt; fatrop takes no warm start: one cold solve, Ipopt's if fatrop fails).
 
         Args:
             throw: A throw that passed :meth:`check` (or, curved, its curved conditions).
@@ -438,13 +439,15 @@ class ThrowPlanner:
         """
         if isinstance(warm_start, ThrowPlan):
             warm_start = warm_start.push
+        optimizer = self.optimizer_for(throw, curved)
         nearest = self.nearest_solved(throw, curved)
         first = warm_start if warm_start is not None else nearest
         starts: list[PushSolution | None] = [first, None] if first is not None else [None]
         if nearest is not None and nearest is not first:
             starts.append(nearest)
+        if optimizer.options.solver != "ipopt":  # fatrop starts every solve from its guess
+            starts = [None]
         failures: list[PlanningFailed] = []
-        optimizer = self.optimizer_for(throw, curved)
         for start in starts:
             try:
                 push = optimizer.solve(throw, warm_start=start)
