@@ -1146,10 +1146,13 @@ class PushOptimizer:
         result = solver(**args)
         elapsed = time.perf_counter() - t0
         st = solver.stats()
+        status = str(st.get("return_status", ""))
+        if name == "fatrop":  # fatrop reports a number: 0 is a solution
+            status = f"fatrop return code {status}" + (" (solved)" if status == "0" else "")
         stats = SolverStats(
             name,
             bool(st.get("success", False)),
-            str(st.get("return_status", "")),
+            status,
             int(st.get("iter_count", -1)),
             elapsed,
             float(result["f"]) * self.options.time_weight * t_unit,
