@@ -93,6 +93,9 @@ the straight push's acceleration limit a constant acceleration uses. The planner
 from the solved throw nearest in these."""
 DEFAULT_OPTIONS = OptimizerOptions()
 """The optimiser settings :func:`plan_throw` uses unless told otherwise."""
+PLAN_ICES = ("paper", "paper_curl")
+"""The ices of the paper's sheet (:mod:`sim.ice.presets`): the choices of the plan, best-shot
+and studio commands' ``--ice``."""
 SPIN_NLP_KNOTS, SPIN_NLP_SOLVER = 30, "fatrop"
 """What a planner with the arm fixed changes in its options for the straight push of a throw
 with spin (the wrist's NLP, ``arm="wrist"``): 30 intervals, solved by fatrop (Ipopt where fatrop

@@ -39,8 +39,8 @@ import numpy as np
 
 from planning._origin_guard import OriginGuard
 from planning.best import DEFAULT_SEARCH, SearchOptions, best_shot
-from planning.commands.plan import PLAN_ICES
 from planning.layouts import DEFAULT_LAYOUT
+from planning.plan import PLAN_ICES
 from planning.states import start_line_state, throw_line_state
 from robots.errors import CurlbotError, InvalidParameter
 from robots.params import BASE_OUTLINE_M, PAPER_ROBOT

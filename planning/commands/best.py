@@ -9,7 +9,7 @@ from typing import Any
 from planning.best import BestShot, SearchOptions, best_shot
 from planning.commands._args import add_stones, check_stones, real
 from planning.commands._progress import progress
-from planning.commands.plan import PLAN_ICES
+from planning.plan import PLAN_ICES
 
 NAME = "best"
 HELP = "find the throw that scores most against a layout (TEAM own or opp)"

@@ -29,15 +29,13 @@ from planning.commands._args import (
 )
 from planning.commands._progress import progress
 from planning.outputs import Outputs
+from planning.plan import PLAN_ICES
 from robots.errors import UsageError
 from sim.throw import Throw
 
 if TYPE_CHECKING:
     from planning.plan import PlanCheck, ThrowPlan
     from planning.retime import RetimedSegment
-
-PLAN_ICES = ("paper", "paper_curl")
-"""``--ice`` choices: the ices of the paper's sheet (:mod:`sim.ice.presets`)."""
 
 NAME = "plan"
 HELP = "aim at a target (or take the throw as given) and plan the whole-body throw"

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from planning.commands._args import add_stones, check_stones, real
-from planning.commands.plan import PLAN_ICES
+from planning.plan import PLAN_ICES
 from sim.throw import Throw
 
 NAME = "studio"
