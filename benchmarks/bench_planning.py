@@ -66,7 +66,7 @@ def hard_throws(planner: ThrowPlanner) -> list[tuple[str, Throw]]:
 
 
 def _cold_only(optimizer: PushOptimizer, throws):
-    times, iters, failures = [], [], []
+    times, iters, failures, rescued = [], [], [], 0
     for throw in throws:
         try:
             sol = optimizer.solve(throw)
@@ -75,7 +75,8 @@ def _cold_only(optimizer: PushOptimizer, throws):
             continue
         times.append(sol.stats.solve_time_s)
         iters.append(sol.stats.iterations)
-    return times, iters, failures
+        rescued += sol.stats.after_failures > 0
+    return times, iters, failures, rescued
 
 
 def main() -> None:
@@ -181,13 +182,14 @@ def main() -> None:
         opt._nlp,
         {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"},
     )
-    d_times, d_iters, d_fail = _cold_only(defaults, accepted)
+    d_times, d_iters, d_fail, _ = _cold_only(defaults, accepted)
     line("Ipopt default options", d_times, d_iters, n - len(d_fail), n)
     t0 = time.perf_counter()
     fatrop = PushOptimizer(planner.robot, planner.sheet, OptimizerOptions(solver="fatrop"))
     build = time.perf_counter() - t0
-    f_times, f_iters, f_fail = _cold_only(fatrop, accepted)
+    f_times, f_iters, f_fail, rescued = _cold_only(fatrop, accepted)
     line(f"fatrop (build {build:.2f} s)", f_times, f_iters, n - len(f_fail), n)
+    print(f"  of them solved by Ipopt after fatrop failed: {rescued}")
 
 
 if __name__ == "__main__":
