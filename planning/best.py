@@ -451,6 +451,8 @@ def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone, ice=None
         raise InvalidParameter(
             "robot", type(robot).__name__, "'paper', 'planner', a RobotLimits or None"
         )
+    if robot is not None:
+        _check_spins(options.spins, (1.0 - clearance[0]) * robot.spin_limit_rad_s)
     xy, teams = _layout(layout)
     total = options.throws()
     if total > options.max_throws:
@@ -489,6 +491,25 @@ def _search_problem(layout, options, robot, sheet: Sheet, stone: Stone, ice=None
     model = None if ice is None else get_ice(ice) if isinstance(ice, str) else ice
     problem = _Problem(xy, teams, sheet, stone, options, noise, robot, per_call, model, clearance)
     return problem, rng
+
+
+def _check_spins(spins: tuple[float, ...], limit: float) -> None:
+    """Refuse a searched spin the robot cannot give (|omega0| beyond ``limit`` [rad/s]), rather
+    than search it and leave every throw with it out unseen.
+
+    Raises:
+        InfeasibleThrow: bound ``"spin"``, naming the largest such spin and the limit.
+    """
+    worst = max(spins, key=abs)
+    if abs(worst) > limit:
+        raise InfeasibleThrow(
+            "spin",
+            abs(worst),
+            limit,
+            f"the searched spin {worst:g} rad/s is beyond the wrist's speed limit, joint 6 "
+            "turning the stone; search spins within it, or every throw regardless of the "
+            "robot: robot=None, curlbot best --any-throw",
+        )
 
 
 def _search(problem: _Problem, rng: np.random.Generator):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import re
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -51,8 +52,20 @@ class _HelpFormatter(argparse.HelpFormatter):
         return f"{text} (default: %(default)s)"
 
 
+_NEGATIVE_VALUE = re.compile(r"^-(?:\.?\d|inf|nan)", re.IGNORECASE)
+"""An argument that is a negative value, not an option: ``-0.6``, ``-.5``, ``-1e9``, ``-inf``,
+``-nan``, ``-0.6,0`` (argparse's own test takes only plain decimals: ``--spin -inf`` would be
+read as an option missing its value, and ``real`` could not name the value it refuses). No
+curlbot option starts with a digit, a point or inf/nan."""
+
+
 class _ArgumentParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one ``error: ...`` line and exit status 2."""
+    """An ``ArgumentParser`` whose errors are one ``error: ...`` line and exit status 2, and
+    which reads every negative number as a value (:data:`_NEGATIVE_VALUE`)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_VALUE
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sys.stderr.write(f"error: {message}\n")

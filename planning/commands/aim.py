@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from planning.commands._args import add_stones, check_stones, real
-from planning.commands.shot import SHEETS, add_conditions, spin_of
+from planning.commands.shot import SHEETS, add_conditions, sheet_of, spin_of
 from robots.errors import UsageError
 from sim.inverse import HitSolution, aim_draw, aim_hit
 from sim.throw import Throw
@@ -111,13 +111,14 @@ def run(args: argparse.Namespace) -> AimResult:
     """
     if (args.target is None) == (args.hit is None):
         raise UsageError("give exactly one of --target X Y or --hit X2 Y2")
-    sheet, stone, default_ice = SHEETS[args.sheet]
+    name = sheet_of(args)
+    sheet, stone, default_ice = SHEETS[name]
     ice = default_ice if args.ice is None else args.ice
     check_stones(args.stone, sheet, stone)
     options: dict[str, Any] = dict(sheet=sheet, stone=stone, spin=spin_of(args), ice=ice)
     if args.target is not None:
         throw = aim_draw(args.target[0], args.target[1], args.y0, **options)
-        return AimResult(throw, None, args.sheet, ice)
+        return AimResult(throw, None, name, ice)
     if args.thrown_goal is None or args.struck_travel is None:
         raise UsageError("--hit needs --thrown-goal X1 Y1 and --struck-travel D")
     others = [(s.x, s.y) for s in args.stone]
@@ -129,4 +130,4 @@ def run(args: argparse.Namespace) -> AimResult:
         solution=args.branch,
         **options,
     )
-    return AimResult(hit.throw, hit, args.sheet, ice)
+    return AimResult(hit.throw, hit, name, ice)

@@ -47,8 +47,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=_spins,
         default=(0.0,),
         metavar="W1,W2,...",
-        help="release spins [rad/s] to search, ccw > 0, e.g. --spins=-0.6,0,0.6 (default 0; "
-        "the robot gives |W| <= 0.837)",
+        help="release spins [rad/s] to search, ccw > 0, e.g. --spins -0.6,0,0.6 (default 0; "
+        "the robot gives |W| <= 0.8369: the wrist's 0.8378 less the planner's margin)",
     )
     p.add_argument(
         "--ice",
@@ -59,9 +59,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _spins(text: str) -> tuple[float, ...]:
-    """``--spins``: comma-separated finite numbers."""
-    parts = [part for part in text.split(",") if part.strip()]
-    if not parts:
+    """``--spins``: comma-separated finite numbers (no empty entry)."""
+    parts = text.split(",")
+    if not all(part.strip() for part in parts):
         raise argparse.ArgumentTypeError(f"expected comma-separated spins, got {text!r}")
     return tuple(real(part) for part in parts)
 

@@ -31,6 +31,9 @@ from sim.throw import Throw
 NAME = "shot"
 HELP = "simulate one throw from the throw line (or a Digital Curling shot) among given stones"
 
+DEFAULT_SHEET = "paper"
+"""The ``--sheet`` of a command given none."""
+
 SHEETS: dict[str, tuple[Sheet, Stone, str]] = {
     "paper": (PAPER_SHEET, PAPER_STONE, "paper"),
     "wcf": (WCF_SHEET, WCF_STONE, "wcf"),
@@ -74,14 +77,17 @@ def add_conditions(p: argparse.ArgumentParser) -> None:
     spin.add_argument(
         "--rotation", choices=sorted(ROTATION_RAD_S), help="spin of +-pi/2 rad/s: ccw or cw"
     )
-    p.add_argument(
-        "--sheet", choices=sorted(SHEETS), default="paper", help="sheet (default: %(default)s)"
-    )
+    p.add_argument("--sheet", choices=sorted(SHEETS), help=f"sheet (default: {DEFAULT_SHEET})")
     p.add_argument(
         "--ice",
         choices=sorted(ICE_MODELS),
         help="ice model (default: the sheet's own: paper on paper, wcf on wcf)",
     )
+
+
+def sheet_of(args: argparse.Namespace) -> str:
+    """The ``--sheet`` name ``args`` ask for (:data:`DEFAULT_SHEET` unless given)."""
+    return DEFAULT_SHEET if args.sheet is None else args.sheet
 
 
 def spin_of(args: argparse.Namespace) -> float:
@@ -111,7 +117,7 @@ def run(args: argparse.Namespace) -> ShotResult | Dc3ShotResult:
         raise UsageError(f"the throw needs {', '.join(missing)} (or use --dc3 with --vx, --vy)")
     if args.vx is not None or args.vy is not None:
         raise UsageError("--vx and --vy give a Digital Curling shot: add --dc3")
-    sheet, stone, _ = SHEETS[args.sheet]
+    sheet, stone, _ = SHEETS[sheet_of(args)]
     check_stones(args.stone, sheet, stone)
     with Outputs(force=args.force) as outputs:
         plot = None if args.plot is None else outputs.claim(args.plot, "plot", PLOT_SUFFIXES)
@@ -175,7 +181,7 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
     from sim.ice import get_ice
     from sim.multistone import simulate_throw
 
-    sheet, stone, default_ice = SHEETS[args.sheet]
+    sheet, stone, default_ice = SHEETS[sheet_of(args)]
     ice_name = default_ice if args.ice is None else args.ice
     throw = Throw(sheet.throw_line_m, args.y0, args.speed, args.heading, spin_of(args))
     check_in_play("release (--y0)", throw.x0, throw.y0, sheet, stone)
@@ -202,7 +208,7 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
             sheet=sheet,
             stone=stone,
         )
-    return ShotResult(throw, result, args.sheet, ice_name, plot)
+    return ShotResult(throw, result, sheet_of(args), ice_name, plot)
 
 
 @dataclass(frozen=True)
@@ -256,7 +262,7 @@ def _dc3_shot(args: argparse.Namespace) -> Dc3ShotResult:
         for n in ("y0", "speed", "heading", "spin", "ice", "plot")
         if getattr(args, n) is not None
     ]
-    if args.sheet != "paper":
+    if args.sheet is not None:
         conflicting.append("--sheet")
     if conflicting:
         raise UsageError(

@@ -9,7 +9,7 @@ import pytest
 
 from planning.best import SearchOptions, best_shot
 from planning.cli import main
-from robots.errors import InvalidParameter
+from robots.errors import InfeasibleThrow, InvalidParameter
 from sim import aim_draw, score, simulate_throw
 from sim.model import first_contact
 from sim.throw import Throw
@@ -157,6 +157,48 @@ def test_bad_spins_are_refused(spins, message):
     """The spins searched: 1 to 64 finite values within 10 rad/s."""
     with pytest.raises(InvalidParameter, match=message):
         SearchOptions(spins=spins)
+
+
+@pytest.mark.parametrize("robot, limit", [("paper", 0.837758), ("planner", 0.836920)])
+def test_a_spin_beyond_the_robots_is_refused_naming_it(robot, limit):
+    """A searched spin the wrist cannot give is refused before the search (bound "spin", the
+    largest such spin and the limit), not searched and silently left out; searching every
+    throw (robot None) takes it."""
+    with pytest.raises(InfeasibleThrow, match=r"spin needs 0\.9, limit is 0\.83") as e:
+        best_shot([], options=SearchOptions(spins=(0.0, -0.9, 0.5)), robot=robot)
+    assert e.value.bound == "spin" and e.value.limit == pytest.approx(limit, abs=1e-6)
+    assert "-0.9 rad/s" in str(e.value)
+    assert best_shot([], options=SearchOptions(spins=(0.0, -0.9)), robot=None).evaluated > 0
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("0,5", "spin needs 5, limit is 0.83692"),
+        ("0,", "expected comma-separated spins, got '0,'"),
+        ("-inf", "expected a finite number but got '-inf'"),
+    ],
+)
+def test_bad_spins_on_the_command_line_are_one_error_line(capsys, value, message):
+    """``--spins`` takes negative values as values (``-inf`` is refused naming it, not read as
+    an option); a spin the robot cannot give or an empty entry is one error line, exit 2."""
+    code = None
+    try:
+        code = main(["best", "--spins", value, "--quiet"])
+    except SystemExit as e:
+        code = e.code
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ""
+    assert captured.err.startswith("error: ") and captured.err.count("\n") == 1
+    assert message in captured.err
+
+
+def test_a_negative_spin_is_a_value_on_the_command_line(capsys):
+    """``--spins -0.6,0`` (no ``=``) searches the spins from -0.6 to 0 rad/s (the refinement
+    between them)."""
+    code = main(["best", "--stone", "9.4,0,opp", "--spins", "-0.6,0", "--json", "--quiet"])
+    assert code == 0
+    assert -0.6 <= json.loads(capsys.readouterr().out)["throw"]["spin"] <= 0.0
 
 
 def test_best_command_searches_spins_on_an_ice(capsys):

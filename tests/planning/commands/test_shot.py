@@ -58,6 +58,7 @@ def test_a_stone_out_of_play_has_null_coordinates_and_the_order_is_kept(capsys):
         (("--vx", "0", "--vy", "4.5", "--rotation", "cw"), "4 m/s"),
         (("--vx", "0", "--vy", "2", "--rotation", "cw", "--y0", "0"), "drop --y0"),
         (("--vx", "0", "--vy", "2", "--rotation", "cw", "--ice", "wcf"), "drop --ice"),
+        (("--vx", "0", "--vy", "2", "--rotation", "cw", "--sheet", "paper"), "drop --sheet"),
         (("--vx", "0", "--vy", "2"), "needs --rotation"),
         (("--vx", "0", "--vy", "2", "--rotation", "cw", "--stone", "3,10"), "--stone 1 (3, 10)"),
     ],
@@ -96,6 +97,9 @@ def test_a_draw_on_the_wcf_ice_curls_as_its_glide_says(capsys):
     ("extra", "needle"),
     [
         (("--spin", "nan"), "--spin"),
+        (("--spin", "-inf"), "expected a finite number but got '-inf'"),
+        (("--spin", "-nan"), "expected a finite number but got '-nan'"),
+        (("--spin", "-1e9"), "-1000000000.0 is invalid: expected |spin| <= 10"),
         (("--spin", "11"), "spin"),
         (("--ice", "slush"), "--ice"),
         (("--spin", "1", "--rotation", "cw"), "not allowed with"),
