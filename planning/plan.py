@@ -52,7 +52,13 @@ from planning._segments import (
     sample_series,
 )
 from planning.feasibility import BRAKE_TRACTION_FRACTION, check_throw
-from planning.optimize import OptimizerOptions, PlanningRobot, PushOptimizer, PushSolution
+from planning.optimize import (
+    SOLVERS,
+    OptimizerOptions,
+    PlanningRobot,
+    PushOptimizer,
+    PushSolution,
+)
 from planning.plan_file import save_plan_file
 from planning.retime import JointLimits, RetimedSegment, retime_path
 from planning.states import LineState, push_length_m
@@ -290,6 +296,8 @@ class ThrowPlanner:
         stone: Stone parameters.
         options: Optimiser settings.
         memory: How many solved pushes to keep for warm starts (0: always solve cold).
+        spin_solver: The solver of the straight push of a throw with spin when the arm is
+            fixed (:data:`SPIN_NLP_SOLVER` unless given: ``"ipopt"`` or ``"fatrop"``).
     """
 
     def __init__(
@@ -299,7 +307,11 @@ class ThrowPlanner:
         stone: Stone = PAPER_STONE,
         options: OptimizerOptions = DEFAULT_OPTIONS,
         memory: int = 256,
+        spin_solver: str = SPIN_NLP_SOLVER,
     ):
+        if spin_solver not in SOLVERS:
+            raise InvalidParameter("spin_solver", spin_solver, f"one of {SOLVERS}")
+        self.spin_solver = spin_solver
         self.robot = PlanningRobot(spec, stone)
         self.sheet, self.options = sheet, options
         self.optimizer = PushOptimizer(self.robot, sheet, options)
@@ -370,7 +382,7 @@ class ThrowPlanner:
     def optimizer_for(self, throw: Throw, curved: bool | None = None) -> PushOptimizer:
         """The push optimiser for ``throw``: the planner's own, or the same NLP with the wrist
         turning (a throw with spin on a planner with the arm fixed, ``arm="wrist"``, with
-        :data:`SPIN_NLP_KNOTS` and :data:`SPIN_NLP_SOLVER` for a straight push) or with the
+        :data:`SPIN_NLP_KNOTS` and the planner's ``spin_solver`` for a straight push) or with the
         push curved (``curved``; None: as the planner's options say), each built on first use
         (about two seconds).
 
@@ -392,7 +404,7 @@ class ThrowPlanner:
             options = dataclasses.replace(self.options, arm=arm, push=push)
             if arm != self.options.arm and not curved:
                 options = dataclasses.replace(
-                    options, n_knots=SPIN_NLP_KNOTS, solver=SPIN_NLP_SOLVER
+                    options, n_knots=SPIN_NLP_KNOTS, solver=self.spin_solver
                 )
             self._optimizers[key] = PushOptimizer(self.robot, self.sheet, options)
         return self._optimizers[key]
@@ -632,9 +644,9 @@ def retract_path(
 
 @lru_cache(maxsize=4)
 def _default_planner(
-    spec: RobotSpec, sheet: Sheet, stone: Stone, options: OptimizerOptions
+    spec: RobotSpec, sheet: Sheet, stone: Stone, options: OptimizerOptions, spin_solver: str
 ) -> ThrowPlanner:
-    return ThrowPlanner(spec, sheet, stone, options)
+    return ThrowPlanner(spec, sheet, stone, options, spin_solver=spin_solver)
 
 
 def plan_throw(
@@ -646,11 +658,13 @@ def plan_throw(
     options: OptimizerOptions = DEFAULT_OPTIONS,
     warm_start: ThrowPlan | None = None,
     ice: str = "paper",
+    spin_solver: str = SPIN_NLP_SOLVER,
 ) -> ThrowPlan:
     """Plan the whole-body throw that releases the stone in the state ``throw`` (its spin
     given by the wrist, :mod:`planning.wrist`), to glide on the ice named ``ice``.
 
-    The planner for (spec, sheet, stone, options) is built on first use (about two seconds) and
+    The planner for (spec, sheet, stone, options, spin_solver: see :class:`ThrowPlanner`) is
+    built on first use (about two seconds) and
     reused; it starts each push from the nearest throw it solved before (or cold), unless a
     previous plan is passed as ``warm_start``; a failed warm start falls back to a cold solve
     (see :class:`ThrowPlanner`).
@@ -661,7 +675,7 @@ def plan_throw(
         RetimingFailed: if the arm retraction cannot be retimed.
     """
     throw = require_throw(throw)
-    planner = _default_planner(spec, sheet, stone, options)
+    planner = _default_planner(spec, sheet, stone, options, spin_solver)
     return planner.plan(throw, warm_start, ice)
 
 

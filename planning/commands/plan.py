@@ -65,7 +65,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--spin",
         type=real,
         default=None,
-        help="release spin omega0 [rad/s], ccw > 0, given by the wrist (|omega0| <= 0.837)",
+        help="release spin omega0 [rad/s], ccw > 0, given by the wrist (|omega0| <= 0.8369: "
+        "its 0.8378 less the planner's margin)",
     )
     spin.add_argument(
         "--rotation",
@@ -93,8 +94,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--solver",
         choices=("ipopt", "fatrop"),
-        default="ipopt",
-        help="NLP solver of the push optimisation (default ipopt)",
+        help="NLP solver of the push optimisation, with spin too (default: the planner's, "
+        "ipopt without spin and fatrop for a straight push with spin, ipopt taking a throw "
+        "fatrop fails)",
     )
     add_stones(p, "a resting stone drawn in the plot and the animation")
     add_force(p)
@@ -307,23 +309,26 @@ def plan_and_write(
     throw: Throw,
     outputs: Outputs,
     paths: PlanOutputs,
-    solver: str = "ipopt",
+    solver: str | None = None,
     target: tuple[float, float] | None = None,
     stones: Sequence[CliStone] = (),
     ice: str = "paper",
 ) -> PlanResult:
     """Plan ``throw``, check it, and stage the claimed files in ``outputs`` (not committed);
-    ``stones`` are drawn in the plot and the animation; the released stone glides on ``ice``."""
+    ``stones`` are drawn in the plot and the animation; the released stone glides on ``ice``;
+    ``solver`` (None: the planner's choice) solves the push, with or without spin."""
     wall = time.perf_counter()
     from planning.approach import approach_segment
     from planning.optimize import OptimizerOptions
-    from planning.plan import plan_throw
+    from planning.plan import SPIN_NLP_SOLVER, plan_throw
 
-    _progress(f"planning the push with {solver} (the first plan builds the optimiser)")
-    plan = plan_throw(throw, options=OptimizerOptions(solver=solver), ice=ice)
+    options = OptimizerOptions() if solver is None else OptimizerOptions(solver=solver)
+    spin_solver = SPIN_NLP_SOLVER if solver is None else solver
+    _progress("planning the push (the first plan builds the optimiser)")
+    plan = plan_throw(throw, options=options, ice=ice, spin_solver=spin_solver)
     _progress(
-        f"solved in {plan.solver.iterations} iterations, {plan.solver.solve_time_s:.3f} s; "
-        "checking densely with Pinocchio"
+        f"{plan.solver.solver} solved it in {plan.solver.iterations} iterations, "
+        f"{plan.solver.solve_time_s:.3f} s; checking densely with Pinocchio"
     )
     check = plan.check()
     _progress("retiming the arm's approach to the grasp (TOPPRA)")

@@ -278,8 +278,22 @@ def test_a_curled_draw_rests_on_its_target(tmp_path):
     assert load_plan_file(tmp_path / "curl" / "plan.npz").ice == "paper_curl"
 
 
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_the_solver_asked_for_solves_the_push_with_spin(tmp_path, solver):
+    """``--solver`` names the solver of a throw with spin too (the planner's own choice, fatrop,
+    only when none is asked for), and either plans the draw within every limit."""
+    code, stdout, stderr = _run(
+        "plan", "--target", "9.4", "0", "--spin", "-0.6", "--solver", solver, "--json"
+    )
+    assert code == 0, stderr
+    result = json.loads(stdout)
+    assert result["solver"]["solver"] == solver and result["solver"]["success"]
+    assert result["check"]["max_ratio"] <= 1.0 + RATIO_TOL
+    assert result["release"]["spin"] == pytest.approx(-0.6, abs=1e-9)
+
+
 def test_a_spin_beyond_the_wrist_is_one_error_line():
-    """``--rotation ccw`` (pi/2 rad/s) is beyond the wrist's 0.838 rad/s: exit 2, one error
+    """``--rotation ccw`` (pi/2 rad/s) is beyond the wrist's 0.8378 rad/s: exit 2, one error
     line naming the spin bound with both numbers."""
     code, stdout, stderr = _run("plan", "--target", "9.4", "0", "--rotation", "ccw")
     assert code == 2 and stdout == ""
