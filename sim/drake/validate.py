@@ -74,6 +74,9 @@ class VerdictBounds:
         release_speed_rel: Largest |Drake's release speed / planned - 1|.
         release_heading_rad: Largest |heading error| at the release [rad].
         release_position_m: Largest distance of Drake's release point from the plan's [m].
+        release_spin_rel, release_spin_rad_s: Largest |Drake's release spin - planned|: the
+            larger of ``release_spin_rel`` times the planned |spin| and ``release_spin_rad_s``
+            [rad/s] (2 % or 0.01 rad/s: a plan without spin has the absolute bound).
         wheel_slip_s: Longest time [s] any wheel may slide, per phase (:data:`PHASES`): none
             in the push (a slide there changes the throw), a transient of 0.1 s in the braking
             and at rest (it moves the stopped base by millimetres; what it touches is the
@@ -94,6 +97,8 @@ class VerdictBounds:
     release_speed_rel: float = 0.01
     release_heading_rad: float = 0.005
     release_position_m: float = 0.01
+    release_spin_rel: float = 0.02
+    release_spin_rad_s: float = 0.01
     wheel_slip_s: tuple[float, float, float] = (0.0, 0.1, 0.1)
     wheel_speed_limit_s: float = 0.0
     joint_rate_ratio: float = 1.0
@@ -452,14 +457,25 @@ def _gaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.hypot(*(np.asarray(a) - np.asarray(b)).T)
 
 
-def _release_checks(planned: ReleaseState, rel: ReleaseMeasurement, bounds: VerdictBounds):
+def _release_checks(
+    planned: ReleaseState, rel: ReleaseMeasurement, bounds: VerdictBounds, spin: float
+):
     speed = rel.speed_m_s / planned.speed_m_s - 1.0 if planned.speed_m_s > 0 else 0.0
     heading = math.remainder(rel.heading_rad - planned.heading_rad, 2.0 * math.pi)
     position = math.hypot(rel.x_m - planned.x_m, rel.y_m - planned.y_m)
+    spin_bound = max(bounds.release_spin_rel * abs(spin), bounds.release_spin_rad_s)
     return [
         _check("release_speed", abs(speed), bounds.release_speed_rel, "relative"),
         _check("release_heading", abs(heading), bounds.release_heading_rad, "rad"),
         _check("release_position", position, bounds.release_position_m, "m"),
+        _check(
+            "release_spin",
+            abs(rel.yaw_rate_rad_s - spin),
+            spin_bound,
+            "rad/s",
+            planned_rad_s=spin,
+            drake_rad_s=rel.yaw_rate_rad_s,
+        ),
     ]
 
 
@@ -542,6 +558,7 @@ def judge(
     model: SimulationResult,
     bounds: VerdictBounds = DEFAULT_BOUNDS,
     wheel_loads: WheelLoadGap | None = None,
+    spin: float = 0.0,
 ) -> Verdict:
     """The verdict on a run: the release against the plan, the robot against its limits and
     the stones, each stone's rest and in-play flag against the model from Drake's release, and
@@ -554,8 +571,9 @@ def judge(
         model: The analytic model from Drake's release.
         bounds: The bounds.
         wheel_loads: The wheel loads' gap to the plan (:func:`wheel_load_gap`), or None.
+        spin: The planned release spin [rad/s], against Drake's stone's at the release.
     """
-    checks = _release_checks(planned, run.release, bounds)
+    checks = _release_checks(planned, run.release, bounds, spin)
     checks += _robot_checks(run, bounds)
     if wheel_loads is not None:
         checks.append(
@@ -671,7 +689,7 @@ def validate(
         run,
         rest,
         (model, model_plan),
-        judge(planned, run, rest, model, bounds, loads),
+        judge(planned, run, rest, model, bounds, loads, spin),
         wall_start=wall,
         parameters=(spec, sheet, stone),
         layout=layout,

@@ -61,3 +61,20 @@ def test_a_spinning_hit_rests_within_5_cm_of_the_model(tmp_path, capsys):
     assert result["collisions"]["drake"] >= 1
     assert abs(result["release"]["spin_error_rad_s"]) <= 0.02 * 0.6
     assert result["max_final_error_m"] <= 0.05
+
+
+def test_a_release_spin_other_than_the_plans_fails_the_verdict():
+    """The verdict checks the spin: the wrist turns the stone at +0.6 rad/s, and judged against
+    a plan of -0.6 rad/s (a file whose recorded spin is not its wrist's) the run fails on
+    ``release_spin``, its value Drake's error (about 1.2 rad/s) against 2 % of 0.6."""
+    from planning.plan import plan_throw
+    from sim.drake.validate import validate
+    from sim.inverse import aim_draw
+
+    plan = plan_throw(aim_draw(9.4, 0.0, 0.0, spin=0.6))
+    report = validate(plan.trajectory, spin=-0.6)
+    assert report.verdict.name == "fail"
+    (spin,) = [c for c in report.verdict.reasons if c.name == "release_spin"]
+    assert spin.details["drake_rad_s"] == pytest.approx(0.6, rel=0.02)
+    assert spin.value == pytest.approx(1.2, rel=0.02) and spin.bound == pytest.approx(0.012)
+    assert {c.name for c in report.verdict.reasons} == {"release_spin"}

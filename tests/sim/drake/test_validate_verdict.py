@@ -71,7 +71,13 @@ def test_clean_draw_passes(draw_file, capsys):
     assert code == 0
     assert result["verdict"] == "pass" and result["reasons"] == []
     names = {c["name"] for c in result["checks"]}
-    assert names >= {"release_speed", "wheel_slip", "wheel_speed_limit", "robot_stone_contact"}
+    assert names >= {
+        "release_speed",
+        "release_spin",
+        "wheel_slip",
+        "wheel_speed_limit",
+        "robot_stone_contact",
+    }
     assert all(c["value"] <= c["bound"] for c in result["checks"] if c["name"] != "in_play")
 
 
