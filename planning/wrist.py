@@ -1,6 +1,6 @@
 """The wrist gives the stone its spin: the robot with its last arm joint turning.
 
-Geometry. In the grasp configuration the Jaco2's joint 6 (continuous, speed limit 0.838 rad/s,
+Geometry. In the grasp configuration the Jaco2's joint 6 (continuous, speed limit 0.8378 rad/s,
 torque limit 20 N m in the URDF) turns about a vertical axis that passes through the held
 stone's centre (the IK puts the handle on it; measured offset about 1e-12 m). Turning it by
 beta turns the hand and the stone about the stone's own vertical axis and moves nothing else:
@@ -9,7 +9,7 @@ push that turns only that joint keeps every grip condition of the full arm exact
 stone's spin is the base's yaw rate plus the wrist's rate, omega = psi' + beta'. The planner
 releases with the base's yaw rate at 0 (the release state of eq 30 fixes it: with the stone
 l_b-h ahead of a base that cannot slide sideways, a yaw rate would move the stone across its
-line), so the release spin is the wrist's rate, |omega0| <= 0.838 rad/s.
+line), so the release spin is the wrist's rate, |omega0| <= 0.8378 rad/s.
 
 Dynamics. The robot is then two rigid bodies, A (the base and the arm up to joint 6's parent,
 fixed in the grasp) and B (joint 6's link, the hand and the stone), B turning about an axis

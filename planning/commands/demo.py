@@ -38,7 +38,7 @@ DEMO_LAYOUT = GUARDED_LAYOUT
 DEMO_ICE = "paper_curl"
 """The ice the demo's stones glide on."""
 DEMO_SPINS = (-0.6, 0.0, 0.6)
-"""The release spins [rad/s] the demo's search starts from (within the wrist's 0.838)."""
+"""The release spins [rad/s] the demo's search starts from (within the wrist's 0.8378)."""
 
 NAME = "demo"
 HELP = "search, plan and validate the best shot on an embedded layout; write a report"
