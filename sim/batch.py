@@ -329,17 +329,27 @@ def _swept_line_times(
     ``crossing`` (N, K, 3) holds each stone's absolute times [s] of reaching its side, back
     and bottom levels, valid where ``fresh`` (N, K): a glide that has not changed still
     reaches its lines when it did. The moving stones without them are searched, in place.
+    Only the moving stones are read and written (flat indices: most stones of a lane rest).
     """
-    need = moving & ~fresh
+    k = moving.shape[1]
+    at = np.flatnonzero(moving)
+    rows = np.take(swept.rows, at)
+    need = ~np.take(fresh, at)
     if np.any(need):
-        side, back, bottom = swept.sweep.play_lines(swept.rows[need], *levels)
-        now = t[np.nonzero(need)[0]][:, None]
-        crossing[need] = now + np.stack([side, back, bottom], axis=-1)
-        fresh |= need
-    rest = np.full(moving.shape, np.inf)
-    rest[moving] = swept.sweep.rest_time()[swept.rows[moving]]
-    ahead = np.where(moving[..., None], np.maximum(crossing - t[:, None, None], 0.0), np.inf)
-    return rest, ahead[..., 0], ahead[..., 1], ahead[..., 2]
+        where = np.compress(need, at)
+        side, back, bottom = swept.sweep.play_lines(np.compress(need, rows), *levels)
+        now = np.take(t, where // k)[:, None]
+        cells = (3 * where[:, None] + np.arange(3)).ravel()
+        np.put(crossing, cells, (now + np.stack([side, back, bottom], axis=-1)).ravel())
+        np.put(fresh, where, True)
+    times = [np.full(moving.shape, np.inf) for _ in range(4)]
+    np.put(times[0], at, np.take(swept.sweep.rest_time(), rows))
+    kept = np.take(crossing.reshape(-1, 3), at, axis=0)
+    ahead = np.maximum(kept - np.take(t, at // k)[:, None], 0.0)
+    for line in range(3):
+        np.put(times[line + 1], at, ahead[:, line])
+    rest, side, back, bottom = times
+    return rest, side, back, bottom
 
 
 def _next_contact(
@@ -399,11 +409,15 @@ class _LaneSweep(NamedTuple):
         sweep: The sweep, one row per such stone (in the order of ``turning``'s True entries).
         rows: (N, K) each stone's row in it, -1 for stones at rest without spin.
         turning: (N, K) the stones in it: moving, or at rest with a spin that decays.
+        at: (B,) their flat indices into (N, K) (lane * K + stone), in the sweep's order.
+        lanes: (B,) their lanes.
     """
 
     sweep: Sweep
     rows: NDArray
     turning: NDArray
+    at: NDArray
+    lanes: NDArray
 
 
 def _lane_sweep(
@@ -416,12 +430,18 @@ def _lane_sweep(
     if make is None:
         return None
     turning = moving | (w != 0.0)
-    sweep = make(p[turning], v[turning], w[turning])
+    at = np.flatnonzero(turning)
+    k = moving.shape[1]
+    sweep = make(
+        np.take(p.reshape(-1, 2), at, axis=0),
+        np.take(v.reshape(-1, 2), at, axis=0),
+        np.take(w, at),
+    )
     if sweep is None:
         return None
     rows = np.full(moving.shape, -1)
-    rows[turning] = np.arange(len(sweep))
-    return _LaneSweep(sweep, rows, turning)
+    np.put(rows, at, np.arange(len(sweep)))
+    return _LaneSweep(sweep, rows, turning, at, at // k)
 
 
 def _swept_contacts(
@@ -438,12 +458,11 @@ def _swept_contacts(
     moving stone first, a stone at rest as its position in ``p`` (N, K, 2) [m]."""
     k = moving.shape[1]
     fi, fj = lane_of * k + i, lane_of * k + j
-    flat_moving, flat_rows = moving.ravel(), swept.rows.ravel()
-    mi, mj = flat_moving[fi], flat_moving[fj]
-    ri, rj = flat_rows[fi], flat_rows[fj]
+    mi, mj = np.take(moving, fi), np.take(moving, fj)
+    ri, rj = np.take(swept.rows, fi), np.take(swept.rows, fj)
     mover = np.where(mi, ri, rj)
     other = np.where(mi & mj, rj, -1)
-    point = p.reshape(-1, 2)[np.where(mi, fj, fi)]
+    point = np.take(p.reshape(-1, 2), np.where(mi, fj, fi), axis=0)
     return swept.sweep.contact_times(mover, other, point, distance)
 
 
@@ -461,8 +480,12 @@ def _advance(
     if swept is None:
         return dynamics.advance(p, v, w, dt[:, None])
     p, v, w = p.copy(), v.copy(), w.copy()
-    lane = np.nonzero(swept.turning)[0]
-    p[swept.turning], v[swept.turning], w[swept.turning] = swept.sweep.state(dt[lane])
+    q, u, spin = swept.sweep.state(np.take(dt, swept.lanes))
+    at = swept.at
+    cells = (2 * at[:, None] + np.arange(2)).ravel()
+    np.put(p, cells, q.ravel())
+    np.put(v, cells, u.ravel())
+    np.put(w, at, spin)
     return p, v, w
 
 
