@@ -135,9 +135,14 @@ def _sheet_panel(ax, plan: ThrowPlan, stones, footprint_m, title: str) -> None:
 
     trajectory, stone, sheet = plan.trajectory, plan.stone, plan.sheet
     rel = trajectory.release
-    glide_time = rel.speed_m_s / stone.deceleration_m_s2
-    rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, stone)
-    rest_xy = (float(rest[0]), float(rest[1]))
+    track = plan.glide_track()  # the glide on the plan's ice with its spin (None: straight)
+    if track is None:
+        glide_time = rel.speed_m_s / stone.deceleration_m_s2
+        rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, stone)
+        glide_xy = np.array([[rel.x_m, rel.y_m], rest])
+    else:
+        glide_time, glide_xy = float(track.t_s[-1]), np.asarray(track.xy)
+    rest_xy = (float(glide_xy[-1, 0]), float(glide_xy[-1, 1]))
     draw_sheet(ax, sheet)
     for x, y, team in stones:
         ax.add_patch(Circle((x, y), stone.radius_m, fc=TEAM_COLOURS[team], ec="k", lw=0.6))
@@ -159,8 +164,7 @@ def _sheet_panel(ax, plan: ThrowPlan, stones, footprint_m, title: str) -> None:
     _footprint(ax, trajectory.base_pose[m], footprint_m, "#f3b7b0", "base at the release")
     held = trajectory.stone_xy
     ax.plot(held[:, 0], held[:, 1], color=_STONE, lw=1.4, label="stone, pushed")
-    ax.plot(*np.array([[rel.x_m, rel.y_m], rest_xy]).T, color=_STONE, lw=1.2, ls="--",
-            label="stone, gliding")  # fmt: skip
+    ax.plot(*glide_xy.T, color=_STONE, lw=1.2, ls="--", label="stone, gliding")
     ax.add_patch(Circle(held[0], stone.radius_m, fc="none", ec=_STONE, lw=1.0, ls=":"))
     ax.add_patch(Circle((rel.x_m, rel.y_m), stone.radius_m, fc="none", ec=_STONE, lw=1.2))
     ax.add_patch(Circle(rest_xy, stone.radius_m, fc=_STONE, ec="k", lw=0.8, zorder=5))
@@ -186,14 +190,15 @@ def _sheet_panel(ax, plan: ThrowPlan, stones, footprint_m, title: str) -> None:
         bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.5),
     )
     ax.legend(loc="upper center", bbox_to_anchor=(0.62, 0.95), fontsize=7, ncol=3, framealpha=0.9)
-    ax.set_title(title or _default_title(trajectory), fontsize=10)
+    ax.set_title(title or _default_title(plan), fontsize=10)
 
 
-def _default_title(trajectory: Trajectory) -> str:
-    r = trajectory.release
+def _default_title(plan: ThrowPlan) -> str:
+    r = plan.trajectory.release
     return (
         f"curlbot plan: release at ({r.x_m:.3f}, {r.y_m:.3f}) m, U0 = {r.speed_m_s:.4f} m/s, "
-        f"phi0 = {r.heading_rad:.4f} rad at t = {trajectory.release_time_s:.2f} s"
+        f"phi0 = {r.heading_rad:.4f} rad, omega0 = {plan.throw.spin:+.2f} rad/s at "
+        f"t = {plan.trajectory.release_time_s:.2f} s ({plan.ice} ice)"
     )
 
 

@@ -378,7 +378,8 @@ def _plot(path, plan, approach, series, throw, target, stones) -> str:
     aim = "" if target is None else f"draw to ({target[0]:g}, {target[1]:g}) m; "
     title = (
         f"curlbot plan: {aim}release y0 = {throw.y0:.3f} m, U0 = {throw.speed:.4f} m/s, "
-        f"phi0 = {throw.heading:.4f} rad at t = {plan.release_time_s:.2f} s"
+        f"phi0 = {throw.heading:.4f} rad, omega0 = {throw.spin:+.2f} rad/s at "
+        f"t = {plan.release_time_s:.2f} s ({plan.ice} ice)"
     )
     stones_xyt = [tuple(s) for s in stones]
     return plan.plot(path, approach=approach, series=series, stones=stones_xyt, title=title)

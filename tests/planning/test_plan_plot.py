@@ -57,6 +57,32 @@ def test_a_plan_draws_itself_as_a_png(tmp_path, plan):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and int.from_bytes(data[16:20], "big") >= 1000
 
 
+def test_a_curled_plan_draws_its_curled_glide(tmp_path, monkeypatch):
+    """On a curling ice the sheet panel draws the glide the plan's ice and spin give (curved,
+    resting on the draw's target), not the straight glide of the paper's ice; the title names
+    the spin and the ice."""
+    from matplotlib.figure import Figure
+
+    from planning.plan import plan_throw
+    from sim.inverse import aim_draw
+
+    drawn = []
+    save = Figure.savefig
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: (drawn.append(fig), save(fig, *a, **k))
+    )
+    curl = plan_throw(aim_draw(9.0, 0.3, 0.0, spin=-0.5, ice="paper_curl"), ice="paper_curl")
+    curl.plot(tmp_path / "curl.png")
+    sheet = drawn[0].axes[0]
+    (glide,) = [line for line in sheet.get_lines() if line.get_label() == "stone, gliding"]
+    xy = np.asarray(glide.get_xydata())
+    assert np.allclose(xy[-1], [9.0, 0.3], atol=1e-6)
+    chord = (xy[-1] - xy[0]) / np.hypot(*(xy[-1] - xy[0]))
+    off = (xy - xy[0]) @ np.array([-chord[1], chord[0]])
+    assert np.max(np.abs(off)) > 0.05  # the curl's sag from the chord, over 5 cm on 5.7 m
+    assert "omega0 = -0.50 rad/s" in sheet.get_title() and "paper_curl ice" in sheet.get_title()
+
+
 def test_a_stone_of_an_unknown_team_is_refused(tmp_path, plan):
     with pytest.raises(InvalidParameter, match="team in"):
         plan.plot(tmp_path / "p.png", stones=[(9.2, 0.3, "red")])
