@@ -5,7 +5,8 @@ throws and then refines the best candidates by a shrinking random search, all in
 calls. Each throw is parameterised by its release y0, the y it aims at on the tee line, its
 speed and its spin, which covers draws, guards, hits and (on a curling ice) come-arounds alike.
 The spins searched are ``SearchOptions.spins`` (default 0 only); the robot gives at most its
-wrist's speed (:func:`planning.feasibility.feasible_mask` checks it).
+wrist's speed (a searched spin beyond it is refused before the search, and
+:func:`planning.feasibility.feasible_mask` checks every throw).
 
 The end's score is an integer, so the search ranks candidates by
 
@@ -397,7 +398,8 @@ def best_shot(
         ResourceLimitExceeded: the search would simulate more than ``options.max_throws``
             throws, or one candidate's noise draws do not fit ``options.memory_limit_mb``
             (raised before anything is simulated).
-        InfeasibleThrow: no throw of the search range passes the robot's conditions.
+        InfeasibleThrow: a searched spin is beyond the robot's wrist (bound ``"spin"``), or
+            no throw of the search range passes the robot's conditions.
     """
     problem, rng = _search_problem(layout, options, robot, sheet, stone, ice)
     pool, expected, objective, evaluated = _search(problem, rng)

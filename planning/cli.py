@@ -52,11 +52,14 @@ class _HelpFormatter(argparse.HelpFormatter):
         return f"{text} (default: %(default)s)"
 
 
-_NEGATIVE_VALUE = re.compile(r"^-(?:\.?\d|inf|nan)", re.IGNORECASE)
-"""An argument that is a negative value, not an option: ``-0.6``, ``-.5``, ``-1e9``, ``-inf``,
-``-nan``, ``-0.6,0`` (argparse's own test takes only plain decimals: ``--spin -inf`` would be
-read as an option missing its value, and ``real`` could not name the value it refuses). No
-curlbot option starts with a digit, a point or inf/nan."""
+_NEGATIVE_VALUE = re.compile(
+    r"^-(?:inf(?:inity)?|nan|(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?)(?:,[^,]*)*$", re.IGNORECASE
+)
+"""An argument that is a negative number, not an option: ``-0.6``, ``-.5``, ``-1e9``, ``-inf``,
+``-nan``, or a comma list that starts with one, ``-0.6,0`` (argparse's own test takes only plain
+decimals: ``--spin -inf`` would be read as an option missing its value, and ``real`` could not
+name the value it refuses). Anything else that starts with a dash (``-1.npz``) is still an
+option, as argparse has it."""
 
 
 class _ArgumentParser(argparse.ArgumentParser):

@@ -297,7 +297,8 @@ class ThrowPlanner:
         options: Optimiser settings.
         memory: How many solved pushes to keep for warm starts (0: always solve cold).
         spin_solver: The solver of the straight push of a throw with spin when the arm is
-            fixed (:data:`SPIN_NLP_SOLVER` unless given: ``"ipopt"`` or ``"fatrop"``).
+            fixed (:data:`SPIN_NLP_SOLVER` unless given: ``"ipopt"`` or ``"fatrop"``); a curved
+            push, and a planner whose options already turn the wrist, use ``options.solver``.
     """
 
     def __init__(
@@ -664,10 +665,9 @@ def plan_throw(
     given by the wrist, :mod:`planning.wrist`), to glide on the ice named ``ice``.
 
     The planner for (spec, sheet, stone, options, spin_solver: see :class:`ThrowPlanner`) is
-    built on first use (about two seconds) and
-    reused; it starts each push from the nearest throw it solved before (or cold), unless a
-    previous plan is passed as ``warm_start``; a failed warm start falls back to a cold solve
-    (see :class:`ThrowPlanner`).
+    built on first use (about two seconds) and reused; it starts each push from the nearest
+    throw it solved before (or cold), unless a previous plan is passed as ``warm_start``; a
+    failed warm start falls back to a cold solve (see :class:`ThrowPlanner`).
 
     Raises:
         InfeasibleThrow: if a condition of :meth:`ThrowPlanner.check` fails (the bound is named).
@@ -675,6 +675,8 @@ def plan_throw(
         RetimingFailed: if the arm retraction cannot be retimed.
     """
     throw = require_throw(throw)
+    if not isinstance(spin_solver, str) or spin_solver not in SOLVERS:
+        raise InvalidParameter("spin_solver", spin_solver, f"one of {SOLVERS}")
     planner = _default_planner(spec, sheet, stone, options, spin_solver)
     return planner.plan(throw, warm_start, ice)
 

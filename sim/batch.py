@@ -406,16 +406,15 @@ class _LaneSweep(NamedTuple):
     that move or turn.
 
     Attributes:
-        sweep: The sweep, one row per such stone (in the order of ``turning``'s True entries).
+        sweep: The sweep, one row per such stone (in the order of ``at``).
         rows: (N, K) each stone's row in it, -1 for stones at rest without spin.
-        turning: (N, K) the stones in it: moving, or at rest with a spin that decays.
-        at: (B,) their flat indices into (N, K) (lane * K + stone), in the sweep's order.
+        at: (B,) the flat indices of the stones in it (moving, or at rest with a spin that
+            decays) into (N, K) (lane * K + stone), in the sweep's order.
         lanes: (B,) their lanes.
     """
 
     sweep: Sweep
     rows: NDArray
-    turning: NDArray
     at: NDArray
     lanes: NDArray
 
@@ -441,7 +440,7 @@ def _lane_sweep(
         return None
     rows = np.full(moving.shape, -1)
     np.put(rows, at, np.arange(len(sweep)))
-    return _LaneSweep(sweep, rows, turning, at, at // k)
+    return _LaneSweep(sweep, rows, at, at // k)
 
 
 def _swept_contacts(

@@ -181,7 +181,8 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
     from sim.ice import get_ice
     from sim.multistone import simulate_throw
 
-    sheet, stone, default_ice = SHEETS[sheet_of(args)]
+    name = sheet_of(args)
+    sheet, stone, default_ice = SHEETS[name]
     ice_name = default_ice if args.ice is None else args.ice
     throw = Throw(sheet.throw_line_m, args.y0, args.speed, args.heading, spin_of(args))
     check_in_play("release (--y0)", throw.x0, throw.y0, sheet, stone)
@@ -208,7 +209,7 @@ def _shot(args: argparse.Namespace, outputs: Outputs, plot: pathlib.Path | None)
             sheet=sheet,
             stone=stone,
         )
-    return ShotResult(throw, result, sheet_of(args), ice_name, plot)
+    return ShotResult(throw, result, name, ice_name, plot)
 
 
 @dataclass(frozen=True)

@@ -634,7 +634,9 @@ def validate(
         ice: The ice the free stones glide on, a model or its name (:func:`sim.ice.get_ice`),
             in Drake's stones' scene and in the analytic model.
         spin: The planned release spin [rad/s] (the analytic model from the planned release
-            starts with it; the one from Drake's release with Drake's spin).
+            starts with it; the one from Drake's release with Drake's spin); the verdict's
+            ``release_spin`` check compares Drake's with it, so a trajectory whose wrist turns
+            the stone is validated with its plan's spin (0 fails it).
 
     Raises:
         InvalidParameter: see :func:`sim.drake.execute.execute`; OverlappingStones or

@@ -97,3 +97,28 @@ def test_stone_errors_speak_the_users_terms(command, stones, message):
     code, out, err = run(*head, *(f"--stone={s}" for s in stones))
     assert code == 2 and out == ""
     assert err.startswith(message) and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "argv, value",
+    [
+        (("shot", "--y0", "0", "--speed", "1", "--heading", "-1e-2"), -0.01),
+        (("shot", "--y0", "-.05", "--speed", "1", "--heading", "0"), -0.05),
+        (("shot", "--y0", "0", "--speed", "1", "--heading", "0", "--spin", "-1.5E-1"), -0.15),
+    ],
+)
+def test_negative_numbers_are_values(argv, value):
+    """A negative number in any notation is an option's value (argparse alone reads ``-1e-2``
+    or ``-inf`` as an option and reports it missing)."""
+    from planning.cli import build_parser
+
+    args = build_parser().parse_args(list(argv))
+    assert value in (args.heading, args.y0, args.spin)
+
+
+@pytest.mark.parametrize("name", ["-1.npz", "-x.npz", "-inf.npz"])
+def test_a_file_name_that_starts_with_a_dash_is_still_an_option(name):
+    """Only numbers (and comma lists that start with one) are taken as values: ``-1.npz`` is
+    an unknown option, as argparse has it, one error line and exit 2."""
+    code, out, err = run("validate", name)
+    assert code == 2 and out == "" and err.startswith("error: ") and err.count("\n") == 1

@@ -233,6 +233,7 @@ def test_a_plan_with_spin_releases_the_stone_turning(spun):
     and the approach (format version 2)."""
     result, out = spun
     assert result["throw"]["spin"] == 0.6
+    assert result["solver"]["solver"] == "fatrop"  # the planner's own choice with spin
     assert result["release"]["spin"] == pytest.approx(0.6, abs=1e-12)
     assert result["check"]["release_spin_error_rad_s"] < 1e-9
     assert result["check"]["max_ratio"] <= 1.0 + RATIO_TOL
@@ -276,6 +277,19 @@ def test_a_curled_draw_rests_on_its_target(tmp_path):
     assert np.allclose(result["stone_rest_xy"], [9.0, 0.3], atol=1e-6)
     assert result["throw"]["heading"] != pytest.approx(math.atan2(0.3, 9.0 - 3.3), abs=1e-3)
     assert load_plan_file(tmp_path / "curl" / "plan.npz").ice == "paper_curl"
+
+
+def test_an_unknown_spin_solver_is_refused():
+    """``spin_solver`` names one of the push's solvers (checked before the planner is built)."""
+    from planning.plan import ThrowPlanner, plan_throw
+    from robots.errors import InvalidParameter
+    from sim.throw import Throw
+
+    for solver in ("snopt", ["ipopt"]):
+        with pytest.raises(InvalidParameter, match="spin_solver"):
+            plan_throw(Throw(3.3, 0.0, 1.0, 0.0, 0.3), spin_solver=solver)
+    with pytest.raises(InvalidParameter, match="spin_solver"):
+        ThrowPlanner(spin_solver="snopt")
 
 
 @pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
