@@ -214,7 +214,10 @@ class OptimizerOptions:
         solver: ``"ipopt"`` or ``"fatrop"``.
         arm: ``"fixed"`` (grasp configuration), ``"wrist"`` (the grasp, joint 6 turning the
             stone to give it its spin, :mod:`planning.wrist`) or ``"free"`` (six joints
-            optimised). A planner with ``"fixed"`` plans throws with spin with ``"wrist"``.
+            optimised, throws without spin only; a study mode, not fast: on the project's
+            machine it builds in about 8 s and solves a draw in about 0.3 s at N = 50, 7 s and
+            0.2 s with fatrop at N = 30). A planner with ``"fixed"`` plans throws with spin with
+            ``"wrist"``.
         time_weight: w_T in [1/s] of the objective (effort in [m^2/s^3]).
         yaw_weight: w_psi, weight of the yaw acceleration in [m^2/rad^2].
         arm_weight: w_q, weight of arm joint accelerations (free arm).
