@@ -605,6 +605,31 @@ def _durations(value: ArrayLike, name: str = "t") -> NDArray:
     return arr
 
 
+DECELERATION_RANGE_M_S2 = (0.005, 20.0)
+"""The decelerations ``g mu(v)`` [m/s^2] of the ices a :class:`FreeGlide` takes: from a twelfth
+of FCV1's least (0.063 at 10 m/s; a stone at 10 m/s would glide 10 km) to twice gravity's.
+Below about 1e-4 m/s^2 the glide's closed forms (times and paths as differences of large
+integrals) lose their accuracy: a glide on friction 1e-5 was metres off an integration of its
+equations; at the floor it agrees with one to 2e-9 m over a minute of glide."""
+
+
+def _check_glide_range(ice: CurlingIce) -> None:
+    """Refuse an ice whose deceleration leaves :data:`DECELERATION_RANGE_M_S2` at a speed up
+    to ``MAX_SPEED_M_S`` (mu(v) falls with the speed: its least at the top speed, its largest
+    at rest)."""
+    low, high = DECELERATION_RANGE_M_S2
+    for speed in (MAX_SPEED_M_S, 0.0):
+        decel = ice.deceleration(speed)
+        if not low <= decel <= high:
+            raise InvalidParameter(
+                f"gravity_m_s2 * mu({speed:g} m/s) of the ice {ice.name!r}",
+                decel,
+                f"in [{low:g}, {high:g}] m/s^2 (the deceleration at every speed up to "
+                f"{MAX_SPEED_M_S:g} m/s, where the glide's closed forms hold their accuracy; "
+                "real ice is near 0.06-0.4)",
+            )
+
+
 class FreeGlide:
     """The exact free glide of stones on one :class:`CurlingIce` (module docstring).
 
@@ -636,6 +661,7 @@ class FreeGlide:
             raise InvalidParameter("intervals", intervals, "an integer in [256, 65536]")
         if not 256 <= intervals <= 65536:
             raise InvalidParameter("intervals", intervals, "an integer in [256, 65536]")
+        _check_glide_range(ice)
         self.ice = ice
         self._t = _tables(ice, int(intervals))
 

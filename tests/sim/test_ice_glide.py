@@ -146,6 +146,33 @@ def test_states_along_the_glide_match_the_reference():
         assert np.max(np.abs(w - ref[:, 4])) < 1e-9
 
 
+def test_the_slowest_ice_accepted_keeps_the_glides_accuracy():
+    """At the floor of the decelerations an ice may have (0.005 m/s^2 at 10 m/s) the closed
+    forms still agree with the reference (measured 1.6e-9 m); below it, where they part by
+    metres, the glide refuses the ice naming the deceleration and its range (the ice itself,
+    which the stepped mode also takes, is valid)."""
+    from sim.ice.glide import DECELERATION_RANGE_M_S2
+
+    floor = DECELERATION_RANGE_M_S2[0]
+    scale = floor / FCV1_ICE.deceleration(MAX_SPEED_M_S)
+    slow = dataclasses.replace(
+        FCV1_ICE, friction_a_m_s=FCV1_ICE.friction_a_m_s * scale,
+        friction_c=FCV1_ICE.friction_c * scale,
+    )  # fmt: skip
+    assert slow.deceleration(MAX_SPEED_M_S) == pytest.approx(floor)
+    glide, times = FreeGlide(slow), np.array([5.0, 30.0, 60.0])
+    for speed, spin in [(3.0, math.pi / 2), (1.0, -0.4)]:
+        states, _, _ = reference(slow, (0.0, 0.0), (speed, 0.0), spin, times)
+        p, _, _ = glide.state_at([0.0, 0.0], [speed, 0.0], spin, times)
+        ref = np.array([states[float(t)][:2] for t in times])
+        assert np.max(np.hypot(*(p - ref).T)) < REFERENCE_TOL_M
+    for kw in (dict(gravity_m_s2=1e-3), dict(friction_a_m_s=0.0, friction_c=1e-6)):
+        with pytest.raises(InvalidParameter, match=r"mu\(10 m/s\).*in \[0.005, 20\] m/s\^2"):
+            FreeGlide(dataclasses.replace(FCV1_ICE, **kw))
+    with pytest.raises(InvalidParameter, match=r"mu\(0 m/s\)"):
+        FreeGlide(dataclasses.replace(FCV1_ICE, friction_a_m_s=5.0))
+
+
 def test_spin_that_stops_before_the_stone_then_goes_straight():
     # FCV1 loses 1.0 rad/s of spin on this 2 m/s glide: 0.3 rad/s stops while it still slides.
     glide = FreeGlide(FCV1_ICE)
