@@ -73,8 +73,8 @@ from planning.wrist import RUNNING_BAND_FRACTION, WRIST_JOINT
 from robots._validate import finite, non_negative, positive
 from robots.errors import InfeasibleThrow, InvalidParameter, ModelLoadError
 from robots.params import PAPER_ROBOT, WHEEL_NAMES, RobotSpec
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
-from sim.throw import Throw
+from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone, require_sheet, require_stone
+from sim.throw import MAX_HEADING_RAD, MAX_SPIN_RAD_S, Throw
 
 __all__ = [
     "RobotLimits",
@@ -468,6 +468,45 @@ def _check_straight_start(throw, l_bh, footprint, sheet, radius, clearance) -> N
         _footprint_bound(footprint, start, sheet, clearance, "start_point_on_sheet", "at the start")
 
 
+def _margin(name: str, value) -> float:
+    """A relative margin: a number in [0, 1)."""
+    margin = non_negative(name, value)
+    if margin >= 1.0:
+        raise InvalidParameter(name, value, "in [0, 1) (a fraction of the limit kept free)")
+    return margin
+
+
+def _mask_inputs(*values) -> list[np.ndarray]:
+    """:func:`feasible_mask`'s x0, y0, speed, heading and spin as float arrays broadcast
+    together; ``InvalidParameter`` naming the first that is not real and finite (speeds >= 0,
+    spins within ``MAX_SPIN_RAD_S``, headings within ``MAX_HEADING_RAD``) or shapes that do not
+    broadcast. A bad value is refused, not counted as an infeasible throw."""
+    from sim.batch import real_array
+
+    names = ("x0", "y0", "speed", "heading", "spin")
+    given = [real_array(n, v) for n, v in zip(names, values, strict=True)]
+    try:
+        arrays = np.broadcast_arrays(*given)
+    except ValueError as error:
+        shapes = ", ".join(f"{n} {a.shape}" for n, a in zip(names, given, strict=True))
+        raise InvalidParameter(
+            ", ".join(names), f"shapes {shapes}", "shapes that broadcast"
+        ) from error
+    limits = {
+        "speed": (0.0, math.inf, "a finite number >= 0 [m/s]"),
+        "spin": (-MAX_SPIN_RAD_S, MAX_SPIN_RAD_S, f"finite, |spin| <= {MAX_SPIN_RAD_S:g} rad/s"),
+        "heading": (-MAX_HEADING_RAD, MAX_HEADING_RAD, f"finite, |heading| <= {MAX_HEADING_RAD:g}"),
+    }
+    for name, a in zip(names, arrays, strict=True):
+        low, high, bound = limits.get(name, (-math.inf, math.inf, "a finite number"))
+        bad = ~np.isfinite(a) | (a < low) | (a > high)
+        if np.any(bad):
+            at = np.unravel_index(int(np.argmax(bad)), a.shape)
+            where = f"{name}[{', '.join(map(str, at))}]" if a.ndim else name
+            raise InvalidParameter(where, float(a[at]), bound)
+    return list(arrays)
+
+
 def feasible_mask(
     x0,
     y0,
@@ -496,14 +535,15 @@ def feasible_mask(
         wheel_speed_margin: As for :func:`check_throw`.
         spin: Release spins omega0 in [rad/s] (broadcast with the rest).
     """
-    x0, y0, speed, heading, spin = np.broadcast_arrays(
-        *(np.asarray(a, dtype=float) for a in (x0, y0, speed, heading, spin))
-    )
-    scale = 1.0 - non_negative("margin", margin)
+    x0, y0, speed, heading, spin = _mask_inputs(x0, y0, speed, heading, spin)
+    if not isinstance(robot, RobotLimits):
+        raise InvalidParameter("robot", type(robot).__name__, "a RobotLimits")
+    sheet, stone = require_sheet(sheet), require_stone(stone)
+    scale = 1.0 - _margin("margin", margin)
     speed_scale = 1.0 - (
         1.0 - scale
         if wheel_speed_margin is None
-        else non_negative("wheel_speed_margin", wheel_speed_margin)
+        else _margin("wheel_speed_margin", wheel_speed_margin)
     )
     clearance = non_negative("side_clearance_m", side_clearance_m)
     y_max = sheet.half_width_m - stone.radius_m

@@ -108,6 +108,19 @@ __all__ = [
 ]
 
 SOLVERS = ("ipopt", "fatrop")
+
+MIN_PUSH_SPEED_M_S = 0.05
+"""The slowest release a push is planned for [m/s] (the NLP is scaled by U0)."""
+
+
+def check_push_speed(throw: Throw) -> None:
+    """Refuse a release slower than :data:`MIN_PUSH_SPEED_M_S` (InvalidParameter)."""
+    if throw.speed < MIN_PUSH_SPEED_M_S:
+        raise InvalidParameter(
+            "throw.speed", throw.speed, f">= {MIN_PUSH_SPEED_M_S:g} m/s to plan a push"
+        )
+
+
 """Names accepted by ``OptimizerOptions.solver``."""
 ARMS = ("fixed", "wrist", "free")
 """Names accepted by ``OptimizerOptions.arm``."""
@@ -1085,13 +1098,12 @@ class PushOptimizer:
             warm_start: A previous solution to start from (its primal and dual values).
 
         Raises:
-            InvalidParameter: for a release speed below 0.05 m/s.
+            InvalidParameter: for a release speed below :data:`MIN_PUSH_SPEED_M_S`.
             InfeasibleThrow: if the start point is off the sheet (see :mod:`planning.states`).
             PlanningFailed: if the solver does not converge (its statistics attached).
         """
         throw = require_throw(throw)
-        if throw.speed < 0.05:
-            raise InvalidParameter("throw.speed", throw.speed, ">= 0.05 m/s to plan a push")
+        check_push_speed(throw)
         l_bh = self.robot.spec.handle_distance_m
         if self._curved:  # the line's origin, wherever it lies; the start pose is optimised
             start = start_line_state(throw, l_bh, self.sheet, None)

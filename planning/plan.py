@@ -58,6 +58,7 @@ from planning.optimize import (
     PlanningRobot,
     PushOptimizer,
     PushSolution,
+    check_push_speed,
 )
 from planning.plan_file import save_plan_file
 from planning.retime import JointLimits, RetimedSegment, retime_path
@@ -69,7 +70,7 @@ from robots.ik import solve_handle_ik
 from robots.model import STONE_FRAME, build_arm_model
 from robots.params import PAPER_ROBOT, RobotSpec
 from robots.trajectory import ReleaseState, Trajectory
-from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone
+from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone, require_sheet, require_stone
 from sim.throw import Throw
 
 __all__ = [
@@ -310,8 +311,7 @@ class ThrowPlanner:
         memory: int = 256,
         spin_solver: str = SPIN_NLP_SOLVER,
     ):
-        if spin_solver not in SOLVERS:
-            raise InvalidParameter("spin_solver", spin_solver, f"one of {SOLVERS}")
+        _check_planner_arguments(spec, sheet, stone, options, spin_solver)
         self.spin_solver = spin_solver
         self.robot = PlanningRobot(spec, stone)
         self.sheet, self.options = sheet, options
@@ -497,7 +497,12 @@ class ThrowPlanner:
         the nearest remembered solution, if any (see the class docstring). ``ice`` names the
         ice the released stone glides on (kept with the plan and in its file)."""
         throw = require_throw(throw)
+        check_push_speed(throw)
         ice = _ice_name(ice)
+        if warm_start is not None and not isinstance(warm_start, ThrowPlan | PushSolution):
+            raise InvalidParameter(
+                "warm_start", type(warm_start).__name__, "a ThrowPlan, a PushSolution or None"
+            )
         curved, refusal = self._curve_refusal(throw)
         try:
             push = self.solve_push(throw, warm_start, curved)
@@ -643,6 +648,19 @@ def retract_path(
     return retime_path(np.array(waypoints), arm, arm_data, arm_limits)
 
 
+def _check_planner_arguments(spec, sheet, stone, options, spin_solver) -> None:
+    """A planner's arguments of the right types (InvalidParameter naming the first that is
+    not), before they key a cache or build anything."""
+    if not isinstance(spec, RobotSpec):
+        raise InvalidParameter("spec", type(spec).__name__, "a robots.params.RobotSpec")
+    require_sheet(sheet)
+    require_stone(stone)
+    if not isinstance(options, OptimizerOptions):
+        raise InvalidParameter("options", type(options).__name__, "an OptimizerOptions")
+    if not isinstance(spin_solver, str) or spin_solver not in SOLVERS:
+        raise InvalidParameter("spin_solver", spin_solver, f"one of {SOLVERS}")
+
+
 @lru_cache(maxsize=4)
 def _default_planner(
     spec: RobotSpec, sheet: Sheet, stone: Stone, options: OptimizerOptions, spin_solver: str
@@ -675,8 +693,7 @@ def plan_throw(
         RetimingFailed: if the arm retraction cannot be retimed.
     """
     throw = require_throw(throw)
-    if not isinstance(spin_solver, str) or spin_solver not in SOLVERS:
-        raise InvalidParameter("spin_solver", spin_solver, f"one of {SOLVERS}")
+    _check_planner_arguments(spec, sheet, stone, options, spin_solver)
     planner = _default_planner(spec, sheet, stone, options, spin_solver)
     return planner.plan(throw, warm_start, ice)
 

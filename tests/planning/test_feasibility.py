@@ -245,3 +245,30 @@ def test_a_throw_with_spin_is_refused_with_its_own_bound(spin):
     with pytest.raises(InfeasibleThrow) as e:
         check_throw(Throw(3.3, 0.0, 1.0, 0.0, spin), ROBOT)
     assert (e.value.bound, e.value.value, e.value.limit) == ("spin", abs(spin), 0.0)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (dict(speed=-0.9), r"speed\[0\] = -0.9 .* >= 0"),
+        (dict(speed=[1.0, float("nan")]), r"speed\[1\] = nan"),
+        (dict(spin=[0.1, float("inf")]), r"spin\[1\] = inf"),
+        (dict(heading=1e300), r"\|heading\| <= 1e\+06"),
+        (dict(spin="0.5"), "not a string"),
+        (dict(spin=[0.1, 0.2, 0.3]), "shapes that broadcast"),
+        (dict(margin=2.0), r"margin = 2.0 .* in \[0, 1\)"),
+        (dict(wheel_speed_margin=5.0), r"wheel_speed_margin = 5.0"),
+        (dict(robot=None), "a RobotLimits"),
+        (dict(sheet=None), "sheet"),
+    ],
+)
+def test_feasible_mask_refuses_bad_input_naming_it(change, message):
+    """A value no throw can have (negative speed, NaN, a string, arrays that do not broadcast, a
+    margin of the whole limit, no robot) is refused with its name and bound, not counted as an
+    infeasible (or a feasible) throw."""
+    from planning.feasibility import feasible_mask
+
+    args = dict(x0=3.3, y0=[0.0, 0.1], speed=1.0, heading=0.0, robot=ROBOT)
+    args.update(change)
+    with pytest.raises(InvalidParameter, match=message):
+        feasible_mask(**args)
