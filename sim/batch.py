@@ -60,7 +60,7 @@ from sim.params import (
     require_sheet,
     require_stone,
 )
-from sim.throw import MAX_SPIN_RAD_S
+from sim.throw import MAX_HEADING_RAD, MAX_SPIN_RAD_S
 
 __all__ = [
     "BatchResult",
@@ -1197,7 +1197,8 @@ def _chunk_of(arrays: tuple[NDArray, ...], n: int, start: int, stop: int) -> lis
 
 
 def _check_throws(arrays: list[NDArray], first_index: int) -> None:
-    """Every value finite, speeds in [0, MAX_SPEED_M_S], spins within MAX_SPIN_RAD_S;
+    """Every value finite, speeds in [0, MAX_SPEED_M_S], spins within MAX_SPIN_RAD_S, headings
+    within MAX_HEADING_RAD;
     ``InvalidParameter`` naming the first bad one (rows counted from ``first_index``)."""
     for name, a in zip(_THROW_ARGUMENTS, arrays, strict=True):
         bad = ~np.isfinite(a)
@@ -1208,6 +1209,9 @@ def _check_throws(arrays: list[NDArray], first_index: int) -> None:
         if name == "spin":
             bad |= np.abs(a) > MAX_SPIN_RAD_S
             bound = f"finite, |spin| <= {MAX_SPIN_RAD_S:g} rad/s (see sim.throw.MAX_SPIN_RAD_S)"
+        if name == "heading":  # as a Throw: a larger float carries no heading at all
+            bad |= np.abs(a) > MAX_HEADING_RAD
+            bound = f"finite, |heading| <= {MAX_HEADING_RAD:g} rad (see sim.throw)"
         if np.any(bad):
             q = int(np.argmax(bad))
             raise InvalidParameter(f"{name}[{q + first_index}]", float(a[q]), bound)

@@ -78,6 +78,7 @@ from numpy.typing import ArrayLike, NDArray
 from robots.errors import InvalidParameter
 from sim.ice.params import CurlingIce
 from sim.params import MAX_SPEED_M_S
+from sim.throw import MAX_SPIN_RAD_S
 
 __all__ = ["FreeGlide", "TABLE_INTERVALS"]
 
@@ -592,9 +593,23 @@ def _velocities(value: ArrayLike, name: str = "velocity") -> NDArray:
 
 def _spins(value: ArrayLike, name: str = "spin") -> NDArray:
     arr = _array(name, value)
-    if not np.isfinite(arr).all():
-        raise InvalidParameter(name, _first_bad(arr, ~np.isfinite(arr)), "finite [rad/s]")
+    bad = ~np.isfinite(arr) | (np.abs(arr) > MAX_SPIN_RAD_S)
+    if bad.any():
+        bound = f"finite, |spin| <= {MAX_SPIN_RAD_S:g} rad/s (see sim.throw.MAX_SPIN_RAD_S)"
+        raise InvalidParameter(name, _first_bad(arr, bad), bound)
     return arr
+
+
+def _batch_shape(**shapes: tuple[int, ...]) -> tuple[int, ...]:
+    """The batch shape the arguments' ``shapes`` broadcast to; InvalidParameter naming each
+    argument's shape when they do not."""
+    try:
+        return np.broadcast_shapes(*shapes.values())
+    except ValueError as error:
+        given = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
+        raise InvalidParameter(
+            ", ".join(shapes), f"batch shapes {given}", "batch shapes that broadcast together"
+        ) from error
 
 
 def _durations(value: ArrayLike, name: str = "t") -> NDArray:
@@ -691,7 +706,7 @@ class FreeGlide:
         broadcast so that every method takes the same arguments.
         """
         v, w = _velocities(velocity), _spins(spin)
-        shape = np.broadcast_shapes(v.shape[:-1], w.shape)
+        shape = _batch_shape(velocity=v.shape[:-1], spin=w.shape)
         speed = np.broadcast_to(np.hypot(v[..., 0], v[..., 1]), shape)
         return self._t.laws.time(np.ascontiguousarray(speed).ravel()).reshape(shape)
 
@@ -704,7 +719,8 @@ class FreeGlide:
         """
         v, target = _velocities(velocity), _array("speed", speed)
         launch = np.hypot(v[..., 0], v[..., 1])
-        launch, target = np.broadcast_arrays(launch, target)
+        shape = _batch_shape(velocity=launch.shape, speed=target.shape)
+        launch, target = np.broadcast_to(launch, shape), np.broadcast_to(target, shape)
         bad = ~(target >= 0.0) | (target > launch)
         if bad.any():
             raise InvalidParameter("speed", _first_bad(target, bad), "in [0, launch speed] m/s")
@@ -742,7 +758,9 @@ class FreeGlide:
         """
         p, v = _positions(position), _velocities(velocity)
         w, t_arr = _spins(spin), _durations(t)
-        shape = np.broadcast_shapes(p.shape[:-1], v.shape[:-1], w.shape, t_arr.shape)
+        shape = _batch_shape(
+            position=p.shape[:-1], velocity=v.shape[:-1], spin=w.shape, t=t_arr.shape
+        )
         p2, v2 = _flat2(p, shape), _flat2(v, shape)
         w1, t1 = _flat(w, shape), _flat(t_arr, shape)
         pos, vel, w_out = self._state(self._launch(p2, v2, w1), t1)
@@ -752,7 +770,7 @@ class FreeGlide:
         """Where each stone comes to rest, ``(B, 2)`` [m], from launch positions ``(..., 2)``
         [m], velocities ``(..., 2)`` [m/s] and spins ``(...)`` [rad/s]."""
         p, v, w = _positions(position), _velocities(velocity), _spins(spin)
-        shape = np.broadcast_shapes(p.shape[:-1], v.shape[:-1], w.shape)
+        shape = _batch_shape(position=p.shape[:-1], velocity=v.shape[:-1], spin=w.shape)
         p2, v2, w1 = _flat2(p, shape), _flat2(v, shape), _flat(w, shape)
         launch = self._launch(p2, v2, w1)
         x, y, _, _ = self._at_speed(launch, np.zeros_like(launch.speed))
@@ -763,7 +781,7 @@ class FreeGlide:
         from the launch ``velocity (..., 2)`` [m/s] and ``spin (...)`` [rad/s] to rest; divide
         by 2 pi for the number of turns. A spin left at rest is not counted."""
         v, w = _velocities(velocity), _spins(spin)
-        shape = np.broadcast_shapes(v.shape[:-1], w.shape)
+        shape = _batch_shape(velocity=v.shape[:-1], spin=w.shape)
         v2, w1 = _flat2(v, shape), _flat(w, shape)
         tables, laws = self._t, self._t.laws
         launch = np.hypot(v2[:, 0], v2[:, 1])
@@ -797,7 +815,7 @@ class FreeGlide:
         """``position``, ``velocity`` and ``spin`` checked as :meth:`state_at` checks them and
         broadcast flat: (B, 2), (B, 2), (B,), with the broadcast batch shape."""
         p, v, w = _positions(position), _velocities(velocity), _spins(spin)
-        shape = np.broadcast_shapes(p.shape[:-1], v.shape[:-1], w.shape)
+        shape = _batch_shape(position=p.shape[:-1], velocity=v.shape[:-1], spin=w.shape)
         return _flat2(p, shape), _flat2(v, shape), _flat(w, shape), shape
 
     def _launch(self, p: NDArray, v: NDArray, w: NDArray) -> _Launch:

@@ -89,6 +89,7 @@ from sim.params import (
     real,
     require_sheet,
 )
+from sim.throw import MAX_SPIN_RAD_S
 
 __all__ = [
     "WCF_ICE",
@@ -240,7 +241,7 @@ def derive_curl_preset(
     def turns_of(w: float) -> float:
         return float(glide.rotation_to_rest([speed, 0.0], w)) / (2.0 * math.pi) - turns
 
-    spin = float(brentq(turns_of, lasting_spin_rad_s, 100.0, xtol=1e-14))
+    spin = float(brentq(turns_of, lasting_spin_rad_s, MAX_SPIN_RAD_S, xtol=1e-14))
     return ice, spin
 
 

@@ -147,6 +147,7 @@ def test_event_limit_names_the_throw():
             r"speed\[1\] = -0.1 is invalid: expected a finite",
         ),
         ({"heading": [np.nan, 0.0]}, InvalidParameter, r"heading\[0\] = nan"),
+        ({"heading": [0.0, 1e17]}, InvalidParameter, r"heading\[1\] = 1e\+17 .* <= 1e\+06 rad"),
         ({"y0": [[0.0, 0.1]]}, InvalidParameter, r"y0 .* expected scalars or 1-D"),
         ({"y0": [0.0, 0.75]}, InvalidParameter, r"release \(x0, y0\)\[1\].*side line"),
         ({"layout_xy": [[8.0, 0.0, 1.0]]}, InvalidParameter, r"layout_xy .* shape \(M, 2\)"),

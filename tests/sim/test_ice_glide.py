@@ -173,6 +173,29 @@ def test_the_slowest_ice_accepted_keeps_the_glides_accuracy():
         FreeGlide(dataclasses.replace(FCV1_ICE, friction_a_m_s=5.0))
 
 
+def test_batch_shapes_that_do_not_broadcast_and_huge_spins_are_refused():
+    """Each public method names the arguments whose batch shapes do not broadcast (numpy's own
+    ValueError before), and a spin beyond MAX_SPIN_RAD_S is refused as everywhere else (a
+    spin of 1e300 was taken, and the turn to rest came out inf)."""
+    glide = FreeGlide(FCV1_ICE)
+    p3, v2 = np.zeros((3, 2)), np.tile([2.0, 0.0], (2, 1))
+    calls = [
+        lambda: glide.rest_position(p3, v2, 0.5),
+        lambda: glide.state_at(p3, v2, 0.5, 1.0),
+        lambda: glide.rest_time(v2, np.zeros(3)),
+        lambda: glide.rotation_to_rest(v2, np.zeros(3)),
+        lambda: glide.time_at_speed(v2, np.zeros(3)),
+    ]
+    for call in calls:
+        with pytest.raises(InvalidParameter, match="batch shapes that broadcast"):
+            call()
+    for spin in (1e300, -11.0):
+        with pytest.raises(InvalidParameter, match=r"\|spin\| <= 10 rad/s"):
+            glide.rotation_to_rest([2.0, 0.0], spin)
+        with pytest.raises(InvalidParameter, match=r"\|spin\| <= 10 rad/s"):
+            glide.state_at([0.0, 0.0], [2.0, 0.0], spin, 1.0)
+
+
 def test_spin_that_stops_before_the_stone_then_goes_straight():
     # FCV1 loses 1.0 rad/s of spin on this 2 m/s glide: 0.3 rad/s stops while it still slides.
     glide = FreeGlide(FCV1_ICE)
