@@ -100,7 +100,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
-from sim.batch import check_contact_grid, check_max_events, simulate_batch
+from sim.batch import check_contact_grid, check_max_events, real_array, simulate_batch
 from sim.ice.params import FCV1_ICE
 from sim.ice.stepped import (
     DEFAULT_MAX_STEPS,
@@ -260,16 +260,22 @@ class DC3Contacts(NamedTuple):
 
 
 def _points(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    """``value`` as a finite float array whose last axis has length 2."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise InvalidParameter(name, value, "an array of (x, y) pairs") from e
+    """``value`` as a finite float array whose last axis has length 2 (real numbers only:
+    strings and booleans are refused)."""
+    arr = real_array(name, value)
     if arr.ndim < 1 or arr.shape[-1] != 2:
         raise InvalidParameter(name, arr.shape, "an array whose last axis is (x, y)")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidParameter(name, "non-finite entries", "finite coordinates")
+    _finite(name, arr, "finite coordinates [m]")
     return arr
+
+
+def _finite(name: str, arr: NDArray, bound: str) -> None:
+    """InvalidParameter naming the first entry of ``arr`` that is NaN or infinite."""
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        at = np.unravel_index(int(np.argmax(bad)), arr.shape)
+        where = f"{name}[{', '.join(map(str, at))}]" if arr.ndim else name
+        raise InvalidParameter(where, float(arr[at]), bound)
 
 
 def to_sheet(xy_dc: ArrayLike) -> NDArray[np.float64]:
@@ -327,15 +333,9 @@ def velocity_from_sheet(v_sheet: ArrayLike) -> NDArray[np.float64]:
 
 def _shots(vx: ArrayLike, vy: ArrayLike, ccw: ArrayLike):
     """The shots as 1-D arrays of one length N (scalars broadcast)."""
-    arrays = []
-    for name, value in (("vx", vx), ("vy", vy)):
-        try:
-            a = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise InvalidParameter(name, value, "real numbers [m/s]") from e
-        if np.asarray(value).dtype == np.bool_:
-            raise InvalidParameter(name, value, "real numbers [m/s]")
-        arrays.append(a)
+    arrays = [real_array(name, value) for name, value in (("vx", vx), ("vy", vy))]
+    for name, a in zip(("vx", "vy"), arrays, strict=True):
+        _finite(name, a, "finite velocities [m/s]")
     spin = np.asarray(ccw)
     if spin.dtype != np.bool_:
         raise InvalidParameter("ccw", ccw, "booleans (True: ccw, +pi/2 rad/s; False: cw)")
@@ -347,9 +347,6 @@ def _shots(vx: ArrayLike, vy: ArrayLike, ccw: ArrayLike):
     except ValueError as e:
         shapes = (arrays[0].shape, arrays[1].shape, spin.shape)
         raise InvalidParameter("vx, vy, ccw", shapes, "arrays of one length N") from e
-    for name, a in (("vx", a_vx), ("vy", a_vy)):
-        if not np.all(np.isfinite(a)):
-            raise InvalidParameter(name, "non-finite entries", "finite velocities [m/s]")
     speed = np.hypot(a_vx, a_vy)
     if speed.size and speed.max() > MAX_SHOT_SPEED_M_S:
         raise InvalidParameter(

@@ -26,9 +26,18 @@ __all__ = ["CurlingIce", "PaperIce", "FCV1_ICE", "ICE_MODELS", "IceModel", "get_
 
 @dataclass(frozen=True)
 class PaperIce:
-    """The paper's ice: constant sliding friction (the stone's ``F_s_h``), no curl, no spin."""
+    """The paper's ice: constant sliding friction (the stone's ``F_s_h``), no curl, no spin.
+
+    Attributes:
+        name: Its registry name, ``"paper"`` (a name of a curling ice would label its results
+            with an ice they were not simulated on).
+    """
 
     name: str = "paper"
+
+    def __post_init__(self) -> None:
+        if self.name != "paper":
+            raise InvalidParameter("name", self.name, "'paper' (the paper's ice has one name)")
 
 
 @dataclass(frozen=True)

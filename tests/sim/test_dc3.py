@@ -159,7 +159,7 @@ def test_dc3_stone_and_its_equivalent_friction():
 def test_bad_input_is_refused_by_name():
     cases = [
         (dict(vx=float("nan")), "vx"),
-        (dict(vy=[2.0, np.inf]), "vy"),
+        (dict(vy=[2.0, np.inf]), "vy[1]"),
         (dict(vx=3.0, vy=3.0), "speed"),
         (dict(ccw=1), "ccw"),
         (dict(vx=[[0.1]]), "vx"),
@@ -168,7 +168,9 @@ def test_bad_input_is_refused_by_name():
         (dict(layout_xy=[0.0, 30.0]), "layout_xy"),
         (dict(layout_xy=[[2.5, 30.0]]), "layout_xy[0]"),
         (dict(layout_xy=[[0.0, 30.0], [0.0, 44.0]]), "layout_xy[1]"),
-        (dict(layout_xy=[[0.0, np.nan]]), "layout_xy"),
+        (dict(layout_xy=[[0.0, np.nan]]), "layout_xy[0, 1]"),
+        (dict(vx="0.1"), "vx"),
+        (dict(layout_xy=[("0", "38")]), "layout_xy"),
         (dict(layout_xy=np.zeros((16, 2))), "layout_xy"),
         (dict(mode="exact"), "mode"),
         (dict(sheet_width_m=0.2), "sheet_width_m"),
