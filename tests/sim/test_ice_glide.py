@@ -540,3 +540,12 @@ def test_presets_are_their_derivation_rounded(name):
     assert ice.curl_gain == pytest.approx(derived.curl_gain, rel=1e-4)
     assert ice.spin_decay == pytest.approx(derived.spin_decay, rel=1e-4)
     assert TYPICAL_SPIN_RAD_S[name] == pytest.approx(spin, abs=6e-4)
+
+
+def test_the_papers_ice_has_one_name():
+    """PaperIce is the paper's ice by name: another name would label its straight glides as
+    an ice they were not simulated on."""
+    assert PaperIce().name == "paper"
+    for name in ("fcv1", "", 5):
+        with pytest.raises(InvalidParameter, match="'paper'"):
+            PaperIce(name=name)  # type: ignore[arg-type]
