@@ -55,13 +55,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robots._validate import non_negative
 from robots.errors import CurlbotError, InvalidParameter
 from sim.ice.glide import FreeGlide
 from sim.ice.params import FCV1_ICE, CurlingIce
@@ -158,10 +159,21 @@ class Track:
             raise InvalidParameter(
                 "times_s", times.size, f">= {MIN_SAMPLES_PER_TRACK} samples per track"
             )
-        if not (np.isfinite(times).all() and np.isfinite(positions).all()):
-            raise InvalidParameter("positions_m", "non-finite values", "finite samples")
-        if not (np.diff(times) > 0.0).all():
-            raise InvalidParameter("times_s", "not increasing", "strictly increasing times")
+        for name, arr in (("times_s", times), ("positions_m", positions)):
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                at = np.unravel_index(int(np.argmax(bad)), arr.shape)
+                raise InvalidParameter(
+                    f"{name}[{', '.join(map(str, at))}]", float(arr[at]), "finite samples"
+                )
+        steps = np.diff(times)
+        if not (steps > 0.0).all():
+            k = int(np.argmax(~(steps > 0.0))) + 1
+            raise InvalidParameter(
+                f"times_s[{k}]",
+                float(times[k]),
+                f"strictly increasing times (> times_s[{k - 1}] = {float(times[k - 1]):g} s)",
+            )
         if (self.spin_rad_s is None) == (self.spin_sign is None):
             raise InvalidParameter(
                 "spin", (self.spin_rad_s, self.spin_sign), "exactly one of spin_rad_s, spin_sign"
@@ -247,6 +259,8 @@ def _choose_fit(fit: Sequence[str] | None, initial: CurlingIce, tracks: Sequence
     if isinstance(fit, str):
         raise InvalidParameter("fit", fit, "a sequence of parameter names")
     names = list(dict.fromkeys(fit))
+    if not names:
+        raise InvalidParameter("fit", fit, "at least one of " + ", ".join(ICE_PARAMETERS))
     for name in names:
         if name not in ICE_PARAMETERS:
             raise InvalidParameter("fit", name, "one of " + ", ".join(ICE_PARAMETERS))
@@ -295,7 +309,11 @@ def calibrate(
             sample) than unknowns.
         CalibrationFailed: the fit did not converge (with ``require_convergence``).
     """
-    tracks = list(tracks) if not isinstance(tracks, Track) else [tracks]
+    if isinstance(tracks, Track):
+        tracks = [tracks]
+    if isinstance(tracks, str) or not isinstance(tracks, Iterable):
+        raise InvalidParameter("tracks", type(tracks).__name__, "Tracks (a sequence of Track)")
+    tracks = list(tracks)
     if not tracks:
         raise InvalidParameter("tracks", tracks, "at least one Track")
     for i, track in enumerate(tracks):
@@ -640,6 +658,7 @@ def track_from_glide(
     (``known_spin``) or only its sign."""
     times = np.asarray(times, dtype=float)
     p, _, _ = FreeGlide(ice).state_at(position, velocity, spin, times)
+    noise_m = non_negative("noise_m", noise_m)
     if noise_m:
         p = p + np.random.default_rng(seed).normal(0.0, noise_m, p.shape)
     if known_spin:

@@ -231,8 +231,22 @@ def test_bad_tracks_are_refused():
         Track(t, xy, spin_sign=2)
     with pytest.raises(InvalidParameter, match="times_s"):
         Track(np.stack([t, t]), xy, spin_rad_s=0.5)
+    with pytest.raises(InvalidParameter, match=r"times_s\[3\] = nan"):
+        Track(np.where(np.arange(10) == 3, np.nan, t), xy, spin_rad_s=0.5)
+    with pytest.raises(InvalidParameter, match=r"positions_m\[6, 0\] = nan"):
+        Track(t, np.where(t[:, None] > 0.6, np.nan, xy), spin_rad_s=0.5)
+    with pytest.raises(InvalidParameter, match=r"times_s\[5\] = 0.1 .*> times_s\[4\]"):
+        Track(np.where(np.arange(10) == 5, 0.1, t), xy, spin_rad_s=0.5)
     track = Track(t, xy, spin_rad_s=-0.5)
     assert track.spin_sign == -1 and track.spin_known
+    for tracks in (None, "track", 5):
+        with pytest.raises(InvalidParameter, match="tracks"):
+            calibrate(tracks)  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameter, match="fit = \\[\\] .* at least one"):
+        calibrate([track] * 2, fit=[])
+    for noise in (-1.0, math.nan):
+        with pytest.raises(InvalidParameter, match="noise_m"):
+            track_from_glide(FCV1_ICE, [0.0, 0.0], [2.0, 0.0], 0.5, t, noise_m=noise)
     with pytest.raises(ValueError):
         track.times_s[0] = 3.0  # the arrays are read-only
 
