@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from robots._validate import positive
 from robots.errors import InvalidParameter, UnreachableTarget
-from sim.batch import as_points, as_spin_dynamics, position_bounds
+from sim.batch import as_points, as_spin_dynamics, check_stones, position_bounds
 from sim.dynamics import SpinDynamics
 from sim.ice.dynamics import dynamics_for
 from sim.ice.glide import FreeGlide
@@ -452,6 +452,8 @@ def aim_hit(
     Raises:
         InvalidParameter: a position off the sheet, D <= 0, restitution != 1, a bad option,
             spin or ice.
+        OverlappingStones: two resting stones overlap (stone 0 is the struck one, stone
+            k + 1 ``others_xy[k]``).
         UnreachableTarget: no contact geometry, no branch reaches from the release line (or,
             on a curling ice, converges and passes the simulator's check), or every branch is
             blocked.
@@ -521,6 +523,9 @@ def _hit_inputs(struck_xy, thrown_goal_xy, struck_travel, x0, others_xy, sheet, 
     others = as_points("others_xy", others_xy)
     for k, (ox, oy) in enumerate(others):
         check_in_play(f"other stone {k}", ox, oy, sheet, stone)
+    # No two resting stones overlap: stone 0 the struck one, stone k + 1 others_xy[k].
+    resting = np.vstack([p2[None, :], others])
+    check_stones(resting, np.zeros_like(resting), sheet, stone)
     return x0_m, p2, g, travel, others
 
 

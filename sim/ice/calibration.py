@@ -235,9 +235,9 @@ def _real_array(name: str, value: Any) -> NDArray:
     return arr.astype(float)
 
 
-def _launch_guess(track: Track) -> tuple[float, float, float, float]:
-    """x, y [m], speed [m/s], heading [rad] at the first sample from a quadratic fit to the
-    samples of the first second (at least the first five)."""
+def _first_state(track: Track) -> tuple[float, float, float, float]:
+    """x, y [m], vx, vy [m/s] at the first sample from a quadratic fit to the samples of the
+    first second (at least the first five)."""
     t = track.times_s - track.times_s[0]
     n = max(MIN_SAMPLES_PER_TRACK, int(np.searchsorted(t, _GUESS_WINDOW_S, side="right")))
     t, xy = t[:n], track.positions_m[:n]
@@ -245,8 +245,29 @@ def _launch_guess(track: Track) -> tuple[float, float, float, float]:
     coeffs = np.polynomial.polynomial.polyfit(t / scale, xy, 2)
     x0, y0 = coeffs[0]
     vx, vy = coeffs[1] / scale
+    return float(x0), float(y0), float(vx), float(vy)
+
+
+def _launch_guess(track: Track) -> tuple[float, float, float, float]:
+    """x, y [m], speed [m/s], heading [rad] at the first sample (:func:`_first_state`), the
+    speed kept under ``MAX_SPEED_M_S``."""
+    x0, y0, vx, vy = _first_state(track)
     speed = min(math.hypot(vx, vy), MAX_SPEED_M_S * 0.999)
-    return float(x0), float(y0), float(speed), float(math.atan2(vy, vx))
+    return x0, y0, float(speed), float(math.atan2(vy, vx))
+
+
+def _check_track_speeds(tracks: Sequence[Track]) -> None:
+    """Refuse a track whose first samples move faster than a stone can
+    (``MAX_SPEED_M_S``, with a tenth for the noise): times in the wrong unit, or positions."""
+    for i, track in enumerate(tracks):
+        _, _, vx, vy = _first_state(track)
+        speed = math.hypot(vx, vy)
+        if not speed <= 1.1 * MAX_SPEED_M_S:
+            raise InvalidParameter(
+                f"tracks[{i}] (speed at its first samples)",
+                speed,
+                f"<= {MAX_SPEED_M_S:g} m/s, a stone's (times in s, positions in m?)",
+            )
 
 
 def _choose_fit(fit: Sequence[str] | None, initial: CurlingIce, tracks: Sequence[Track]):
@@ -325,6 +346,7 @@ def calibrate(
         raise InvalidParameter("max_evaluations", max_evaluations, "a positive integer")
     if max_evaluations < 1:
         raise InvalidParameter("max_evaluations", max_evaluations, "a positive integer")
+    _check_track_speeds(tracks)
     names = _choose_fit(fit, initial, tracks)
     for n in names:
         value = getattr(initial, n)

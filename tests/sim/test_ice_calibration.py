@@ -244,6 +244,9 @@ def test_bad_tracks_are_refused():
             calibrate(tracks)  # type: ignore[arg-type]
     with pytest.raises(InvalidParameter, match="fit = \\[\\] .* at least one"):
         calibrate([track] * 2, fit=[])
+    fast = Track(t * 1e-3, xy, spin_rad_s=0.5)  # times in ms: 1000 m/s
+    with pytest.raises(InvalidParameter, match=r"tracks\[1\] \(speed at its first samples\)"):
+        calibrate([track, fast])
     for noise in (-1.0, math.nan):
         with pytest.raises(InvalidParameter, match="noise_m"):
             track_from_glide(FCV1_ICE, [0.0, 0.0], [2.0, 0.0], 0.5, t, noise_m=noise)

@@ -524,3 +524,14 @@ def test_bad_spin_or_ice_raises_invalid_parameter(call, text):
     with pytest.raises(InvalidParameter) as err:
         call()
     assert text in str(err.value)
+
+
+def test_a_hit_among_overlapping_stones_is_refused_as_such():
+    """An other stone overlapping the struck one, or two others on one spot, is no layout:
+    OverlappingStones naming them (the struck stone is stone 0), not a blocked path."""
+    from robots.errors import OverlappingStones
+
+    with pytest.raises(OverlappingStones, match="stones 0 and 1 overlap"):
+        aim_hit((8.0, 0.0), (8.5, -0.4), 0.5, others_xy=[(8.0, 0.05)])
+    with pytest.raises(OverlappingStones, match="stones 1 and 2 overlap"):
+        aim_hit((8.0, 0.0), (8.5, -0.4), 0.5, others_xy=[(6.0, 0.5), (6.0, 0.5)])
