@@ -144,16 +144,29 @@ class EventLimitExceeded(CurlbotError, RuntimeError):
         limit: The cap on event steps of one simulation.
         time_s: Simulated time reached in [s].
         lane: Index of the simulation (the throw, in a batch) that reached the cap.
+        argument: The argument that sets the cap (``"max_events"``; a stepped simulation's
+            is ``"max_steps"``, its cap on time steps).
     """
 
-    def __init__(self, limit: int, time_s: float, lane: int = 0) -> None:
+    def __init__(
+        self, limit: int, time_s: float, lane: int = 0, argument: str = "max_events"
+    ) -> None:
         self.limit = limit
         self.time_s = time_s
         self.lane = lane
-        super().__init__(
-            f"event limit exceeded: more than {limit} events by t = {time_s:.6g} s in "
-            f"simulation {lane}; raise max_events or check for a cluster of inelastic impacts"
-        )
+        self.argument = argument
+        if argument == "max_events":
+            message = (
+                f"event limit exceeded: more than {limit} events by t = {time_s:.6g} s in "
+                f"simulation {lane}; raise max_events or check for a cluster of inelastic "
+                "impacts"
+            )
+        else:
+            message = (
+                f"step limit exceeded: simulation {lane} is not at rest after {limit} steps "
+                f"(t = {time_s:.6g} s); raise {argument}"
+            )
+        super().__init__(message)
 
 
 class IKFailed(CurlbotError, ValueError):

@@ -1434,7 +1434,9 @@ def _simulate_chunk(
             cluster_memory_mb=cluster_mb, spin=spin, contact_grid_s=contact_grid_s,
         )  # fmt: skip
     except EventLimitExceeded as error:
-        raise EventLimitExceeded(error.limit, error.time_s, error.lane + first_index) from None
+        raise EventLimitExceeded(
+            error.limit, error.time_s, error.lane + first_index, error.argument
+        ) from None
 
 
 def _free_glide(

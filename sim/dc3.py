@@ -773,7 +773,7 @@ def _fast_run(setup: _FastSetup, q: int, engine: tuple[int, float | None]) -> Si
             contact_grid_s=grid,
         )  # fmt: skip
     except EventLimitExceeded as error:
-        raise EventLimitExceeded(error.limit, error.time_s, q) from None
+        raise EventLimitExceeded(error.limit, error.time_s, q, error.argument) from None
 
 
 def _fast_contacts(runs: list[SimulationResult], kept: NDArray[np.intp], k: int) -> DC3Contacts:

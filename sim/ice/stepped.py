@@ -689,7 +689,7 @@ def _run(
         if loop.step >= max_steps and running.any():
             if on_limit == "raise":
                 lane = int(loop.lanes[running][0])
-                raise EventLimitExceeded(max_steps, loop.step * float(x.dt), lane)
+                raise EventLimitExceeded(max_steps, loop.step * float(x.dt), lane, "max_steps")
             loop.out_rest[loop.lanes[running]] = False
             running[:] = False
         if not running.all():

@@ -249,6 +249,7 @@ def test_limits_and_bad_input():
     with pytest.raises(EventLimitExceeded) as e:
         simulate_stepped(xy, v, w, max_steps=10, **STONE)
     assert e.value.limit == 10 and e.value.lane == 0
+    assert e.value.argument == "max_steps" and "raise max_steps" in str(e.value)
     stopped = simulate_stepped(xy, v, w, max_steps=10, on_limit="return", **STONE)
     assert not stopped.at_rest[0] and stopped.steps[0] == 10
     bad = [
