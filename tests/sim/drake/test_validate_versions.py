@@ -14,6 +14,7 @@ from _drake import DRAKE_MISSING
 pytest.importorskip("pydrake", reason=DRAKE_MISSING)
 
 from planning.cli import main  # noqa: E402
+from planning.commands.validate import EXIT_FAIL  # noqa: E402
 from planning.plan import plan_throw  # noqa: E402
 from planning.plan_file import save_plan_file  # noqa: E402
 from robots.errors import InvalidParameter  # noqa: E402
@@ -39,15 +40,18 @@ def test_version_2_files_ice_and_spin_are_the_ones_validated(tmp_path, capsys):
     glides on that ice and rests where the model on it puts it from Drake's release (within the
     verdict's 5 cm), 1.1 m short of where the paper's ice would. The model from the planned
     release starts with the file's spin and curls; the push does not turn the stone (the
-    trajectory holds the hand's yaw), so Drake's release spin is about 0: the spin's error and
-    the curl it misses are reported, they are no check of the verdict."""
+    trajectory holds the hand's yaw), so Drake's release spin is about 0: the verdict fails on
+    ``release_spin`` alone (its error 1 rad/s against 2 % of the file's spin), and the curl the
+    missing spin costs is reported."""
     plan = plan_throw(aim_draw(9.4, 0.1, 0.0))
     meta = plan.meta()
     meta = {**meta, "ice": "wcf", "throw": {**meta["throw"], "spin": 1.0}}
     path = save_plan_file(tmp_path / "curl", plan.trajectory, meta)
     code = main(["validate", path, "--json", "--quiet"])
     result = json.loads(capsys.readouterr().out)
-    assert code == 0 and result["verdict"] == "pass", result["reasons"]
+    assert code == EXIT_FAIL and result["verdict"] == "fail"
+    assert [r["name"] for r in result["reasons"]] == ["release_spin"]
+    assert result["reasons"][0]["bound"] == pytest.approx(0.02)
     assert result["ice"] == "wcf" and result["plan"] == {
         "format_version": 2,
         "spin": 1.0,
