@@ -2,8 +2,10 @@
 
 :func:`plot_plan` takes the :class:`~planning.plan.ThrowPlan` it shows (and optionally the arm's
 approach) and evaluates what it draws itself. Top: the sheet with the base path, the held stone's
-path up to the release, its glide to rest after it (straight line, constant deceleration
-F_s_h / m), the base footprint at the start and at the release, and any resting stones. Below,
+path up to the release, its glide to rest after it (on the plan's ice with its spin, among the
+resting stones: those it strikes are drawn with their paths, resting hollow where they stop; on
+the paper's ice without spin a straight line of constant deceleration F_s_h / m), the base
+footprint at the start and at the release, and the resting stones. Below,
 over time [s]: base and stone speed; traction use (each wheel's force over its own grip
 mu N_i, the scrub of a yawing base counted); wheel speeds against
 v_mobile_max; arm joint velocities against their limits. The segments (approach, push, brake,
@@ -135,17 +137,15 @@ def _sheet_panel(ax, plan: ThrowPlan, stones, footprint_m, title: str) -> None:
 
     trajectory, stone, sheet = plan.trajectory, plan.stone, plan.sheet
     rel = trajectory.release
-    track = plan.glide_track()  # the glide on the plan's ice with its spin (None: straight)
-    if track is None:
-        glide_time = rel.speed_m_s / stone.deceleration_m_s2
-        rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, stone)
-        glide_xy = np.array([[rel.x_m, rel.y_m], rest])
-    else:
-        glide_time, glide_xy = float(track.t_s[-1]), np.asarray(track.xy)
+    glide_time, glide_xy, struck = _glide(plan, stones)
     rest_xy = (float(glide_xy[-1, 0]), float(glide_xy[-1, 1]))
     draw_sheet(ax, sheet)
     for x, y, team in stones:
         ax.add_patch(Circle((x, y), stone.radius_m, fc=TEAM_COLOURS[team], ec="k", lw=0.6))
+    for (_, _, team), path in zip(stones, struck, strict=True):
+        if path is not None:  # a struck stone: its path and where it rests (hollow)
+            ax.plot(*path.T, color=TEAM_COLOURS[team], lw=1.0, ls=":")
+            ax.add_patch(Circle(path[-1], stone.radius_m, fc="none", ec=TEAM_COLOURS[team], lw=1.2))
     m = trajectory.release_index
     base_xy = trajectory.base_pose[:, :2]
     ax.plot(*base_xy.T, color=_BASE, lw=5.0, alpha=0.45, solid_capstyle="butt", label="base centre")
@@ -191,6 +191,32 @@ def _sheet_panel(ax, plan: ThrowPlan, stones, footprint_m, title: str) -> None:
     )
     ax.legend(loc="upper center", bbox_to_anchor=(0.62, 0.95), fontsize=7, ncol=3, framealpha=0.9)
     ax.set_title(title or _default_title(plan), fontsize=10)
+
+
+def _glide(plan: ThrowPlan, stones) -> tuple[float, np.ndarray, list[np.ndarray | None]]:
+    """The released stone's glide to rest on the plan's ice with its spin, among the resting
+    ``stones``: its duration [s], the thrown stone's path (K, 2) [m] (its last point its rest)
+    and, per resting stone, its path if it was struck (else None)."""
+    if not stones:
+        track = plan.glide_track()  # None: the paper's ice without spin, a straight glide
+        if track is not None:
+            return float(track.t_s[-1]), np.asarray(track.xy), []
+        rel, stone = plan.trajectory.release, plan.stone
+        rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, stone)
+        return rel.speed_m_s / stone.deceleration_m_s2, np.array([[rel.x_m, rel.y_m], rest]), []
+    from sim.ice import get_ice
+    from sim.multistone import simulate_throw
+    from sim.throw import Throw
+
+    rel = plan.release
+    released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, plan.release_spin_rad_s)
+    layout = np.array([(x, y) for x, y, _ in stones], dtype=float)
+    result = simulate_throw(released, layout, plan.sheet, plan.stone, ice=get_ice(plan.ice))
+    times = np.linspace(0.0, float(result.rest_time_s), 600)
+    paths = result.sample(times)
+    moved = np.hypot(*(paths[-1, 1:] - layout).T) > 0.0
+    struck = [paths[:, k + 1] if moved[k] else None for k in range(len(layout))]
+    return float(result.rest_time_s), paths[:, 0], struck
 
 
 def _default_title(plan: ThrowPlan) -> str:

@@ -83,6 +83,34 @@ def test_a_curled_plan_draws_its_curled_glide(tmp_path, monkeypatch):
     assert "omega0 = -0.50 rad/s" in sheet.get_title() and "paper_curl ice" in sheet.get_title()
 
 
+def test_the_glide_is_drawn_among_the_resting_stones(tmp_path, plan, monkeypatch):
+    """With resting stones the sheet panel draws the glide the simulator gives among them: a
+    draw onto a stone on the button stops at the impact's outcome, not on the button, and the
+    struck stone's path is drawn to its rest; a stone it does not reach gets no path."""
+    from matplotlib.figure import Figure
+
+    from sim.multistone import simulate_throw
+    from sim.throw import Throw
+
+    drawn = []
+    save = Figure.savefig
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: (drawn.append(fig), save(fig, *a, **k))
+    )
+    stones = [(9.4, 0.0, "opp"), (5.0, 0.5, "own")]
+    plan.plot(tmp_path / "hit.png", stones=stones)
+    sheet = drawn[0].axes[0]
+    (glide,) = [line for line in sheet.get_lines() if line.get_label() == "stone, gliding"]
+    rel = plan.release
+    out = simulate_throw(
+        Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad), np.array([(9.4, 0.0), (5.0, 0.5)])
+    )
+    assert np.allclose(glide.get_xydata()[-1], out.final_xy[0], atol=1e-9)
+    assert np.hypot(*(out.final_xy[0] - [9.4, 0.0])) > 0.1  # it struck: not on the button
+    dotted = [line for line in sheet.get_lines() if line.get_linestyle() == ":"]
+    assert len(dotted) == 1 and np.allclose(dotted[0].get_xydata()[-1], out.final_xy[1], atol=1e-9)
+
+
 def test_a_stone_of_an_unknown_team_is_refused(tmp_path, plan):
     with pytest.raises(InvalidParameter, match="team in"):
         plan.plot(tmp_path / "p.png", stones=[(9.2, 0.3, "red")])
