@@ -2,11 +2,28 @@
 
 from __future__ import annotations
 
+import collections
 from typing import NamedTuple
 
 import numpy as np
 
+from robots.errors import InfeasibleThrow
 from sim.throw import Throw
+
+
+def checked(planner, throws) -> tuple[list[Throw], collections.Counter[str]]:
+    """The ``throws`` the planner's necessary conditions accept (``planner.check``), in order,
+    and the count of the others by the bound that refused them."""
+    refused: collections.Counter[str] = collections.Counter()
+    accepted = []
+    for throw in throws:
+        try:
+            planner.check(throw)
+        except InfeasibleThrow as e:
+            refused[e.bound] += 1
+            continue
+        accepted.append(throw)
+    return accepted, refused
 
 
 def random_throws(n: int, seed: int, heading: float, spin: float = 0.0) -> list[Throw]:

@@ -22,13 +22,12 @@ One run measures, side by side (the machine is shared and noisy; compare within 
 
 from __future__ import annotations
 
-import collections
 import math
 import time
 
 import casadi as ca
 import numpy as np
-from _planning_common import line, plan_all
+from _planning_common import checked, line, plan_all
 from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import OptimizerOptions, PushOptimizer
@@ -87,15 +86,7 @@ def main() -> None:
         f"{planner.optimizer.build_time_s:.2f} s, N = {planner.options.n_knots}); "
         f"robot mass {planner.robot.mass_kg:.3f} kg"
     )
-    refused: collections.Counter[str] = collections.Counter()
-    accepted = []
-    for throw in random_throws():
-        try:
-            planner.check(throw)
-        except InfeasibleThrow as e:
-            refused[e.bound] += 1
-            continue
-        accepted.append(throw)
+    accepted, refused = checked(planner, random_throws())
     n = len(accepted)
     print(
         f"{N_THROWS} random throws (seed {SEED}): {n} accepted; refused by bound: {dict(refused)}"

@@ -20,18 +20,17 @@ One run measures, side by side (the machine is shared and noisy; compare within 
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 import time
 
 import numpy as np
-from _planning_common import line, plan_all
+from _planning_common import checked, line, plan_all
 from _planning_common import random_throws as common_random_throws
 
 from planning.optimize import PushOptimizer
 from planning.plan import ThrowPlanner
-from robots.errors import InfeasibleThrow, PlanningFailed
+from robots.errors import PlanningFailed
 from sim.throw import Throw
 
 SEED = 2027
@@ -79,15 +78,7 @@ def _builds(planner: ThrowPlanner) -> PushOptimizer:
 
 
 def _accepted(planner: ThrowPlanner, throws) -> list[Throw]:
-    refused: collections.Counter[str] = collections.Counter()
-    accepted = []
-    for throw in throws:
-        try:
-            planner.check(throw)
-        except InfeasibleThrow as e:
-            refused[e.bound] += 1
-            continue
-        accepted.append(throw)
+    accepted, refused = checked(planner, throws)
     print(
         f"{len(throws)} random throws with spin (seed {SEED}): {len(accepted)} accepted; "
         f"refused by bound: {dict(refused)} (every refusal classified: "
@@ -164,16 +155,10 @@ def _grid(planner: ThrowPlanner, wrist: PushOptimizer) -> None:
     ipopt = PushOptimizer(
         planner.robot, planner.sheet, dataclasses.replace(planner.options, arm="wrist")
     )
-    grid, refused = [], collections.Counter()
-    for throw in grid_throws():
-        try:
-            planner.check(throw)
-        except InfeasibleThrow as e:
-            refused[e.bound] += 1
-            continue
-        grid.append(throw)
+    throws = grid_throws()
+    grid, refused = checked(planner, throws)
     print(
-        f"grid of {len(grid_throws())} throws (spins {-SPIN_MAX:g} to {SPIN_MAX:g} rad/s): "
+        f"grid of {len(throws)} throws (spins {-SPIN_MAX:g} to {SPIN_MAX:g} rad/s): "
         f"{len(grid)} accepted, refused {dict(refused)}; each warm from the one before:"
     )
     medians = []
