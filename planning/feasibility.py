@@ -70,7 +70,7 @@ from planning._checks import require_throw
 from planning.states import push_length_m, start_line_state, stone_start_xy, throw_line_state
 from planning.wheels import friction_coefficient, translation_wrench, wheel_traction_ratios
 from planning.wrist import RUNNING_BAND_FRACTION, WRIST_JOINT
-from robots._validate import finite, non_negative, positive
+from robots._validate import finite, non_negative, positive, refuse_first
 from robots.errors import InfeasibleThrow, InvalidParameter, ModelLoadError
 from robots.params import PAPER_ROBOT, WHEEL_NAMES, RobotSpec
 from sim.params import PAPER_SHEET, PAPER_STONE, Sheet, Stone, require_sheet, require_stone
@@ -499,11 +499,7 @@ def _mask_inputs(*values) -> list[np.ndarray]:
     }
     for name, a in zip(names, arrays, strict=True):
         low, high, bound = limits.get(name, (-math.inf, math.inf, "a finite number"))
-        bad = ~np.isfinite(a) | (a < low) | (a > high)
-        if np.any(bad):
-            at = np.unravel_index(int(np.argmax(bad)), a.shape)
-            where = f"{name}[{', '.join(map(str, at))}]" if a.ndim else name
-            raise InvalidParameter(where, float(a[at]), bound)
+        refuse_first(name, a, ~np.isfinite(a) | (a < low) | (a > high), bound)
     return list(arrays)
 
 

@@ -5,7 +5,19 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from robots.errors import InvalidParameter
+
+
+def refuse_first(name: str, array: np.ndarray, bad: np.ndarray, bound: str) -> None:
+    """Raise :class:`InvalidParameter` naming the first entry of ``array`` where ``bad`` (a
+    boolean array of its shape) holds, with its index (``name[i, j]``; ``name`` alone for a
+    0-d array) and value, against ``bound``; nothing if none is bad."""
+    if bad.any():
+        at = np.unravel_index(int(np.argmax(bad)), array.shape)
+        where = f"{name}[{', '.join(map(str, at))}]" if array.ndim else name
+        raise InvalidParameter(where, float(array[at]), bound)
 
 
 def finite(name: str, value: Any) -> float:

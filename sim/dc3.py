@@ -99,6 +99,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robots._validate import refuse_first
 from robots.errors import EventLimitExceeded, InvalidParameter, OverlappingStones
 from sim.batch import check_contact_grid, check_max_events, real_array, simulate_batch
 from sim.ice.params import FCV1_ICE
@@ -265,17 +266,8 @@ def _points(name: str, value: ArrayLike) -> NDArray[np.float64]:
     arr = real_array(name, value)
     if arr.ndim < 1 or arr.shape[-1] != 2:
         raise InvalidParameter(name, arr.shape, "an array whose last axis is (x, y)")
-    _finite(name, arr, "finite coordinates [m]")
+    refuse_first(name, arr, ~np.isfinite(arr), "finite coordinates [m]")
     return arr
-
-
-def _finite(name: str, arr: NDArray, bound: str) -> None:
-    """InvalidParameter naming the first entry of ``arr`` that is NaN or infinite."""
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        at = np.unravel_index(int(np.argmax(bad)), arr.shape)
-        where = f"{name}[{', '.join(map(str, at))}]" if arr.ndim else name
-        raise InvalidParameter(where, float(arr[at]), bound)
 
 
 def to_sheet(xy_dc: ArrayLike) -> NDArray[np.float64]:
@@ -335,7 +327,7 @@ def _shots(vx: ArrayLike, vy: ArrayLike, ccw: ArrayLike):
     """The shots as 1-D arrays of one length N (scalars broadcast)."""
     arrays = [real_array(name, value) for name, value in (("vx", vx), ("vy", vy))]
     for name, a in zip(("vx", "vy"), arrays, strict=True):
-        _finite(name, a, "finite velocities [m/s]")
+        refuse_first(name, a, ~np.isfinite(a), "finite velocities [m/s]")
     spin = np.asarray(ccw)
     if spin.dtype != np.bool_:
         raise InvalidParameter("ccw", ccw, "booleans (True: ccw, +pi/2 rad/s; False: cw)")

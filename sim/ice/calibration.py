@@ -62,7 +62,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robots._validate import non_negative
+from robots._validate import non_negative, refuse_first
 from robots.errors import CurlbotError, InvalidParameter
 from sim.ice.glide import FreeGlide
 from sim.ice.params import FCV1_ICE, CurlingIce
@@ -160,12 +160,7 @@ class Track:
                 "times_s", times.size, f">= {MIN_SAMPLES_PER_TRACK} samples per track"
             )
         for name, arr in (("times_s", times), ("positions_m", positions)):
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                at = np.unravel_index(int(np.argmax(bad)), arr.shape)
-                raise InvalidParameter(
-                    f"{name}[{', '.join(map(str, at))}]", float(arr[at]), "finite samples"
-                )
+            refuse_first(name, arr, ~np.isfinite(arr), "finite samples")
         steps = np.diff(times)
         if not (steps > 0.0).all():
             k = int(np.argmax(~(steps > 0.0))) + 1
