@@ -242,19 +242,26 @@ class ThrowPlan:
 
         return plot_plan(self, path, approach=approach, series=series, stones=stones, title=title)
 
+    def glide(self, layout_xy=()):
+        """The released stone's glide to rest on the plan's ice with its planned spin, among
+        resting stones at ``layout_xy`` (M, 2) [m] (a :class:`sim.multistone.SimulationResult`,
+        the thrown stone first)."""
+        from sim.ice import get_ice
+        from sim.multistone import simulate_throw
+
+        rel = self.release
+        released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, self.release_spin_rad_s)
+        return simulate_throw(released, layout_xy, self.sheet, self.stone, ice=get_ice(self.ice))
+
     def glide_track(self, samples: int = 600):
         """The released stone's glide on the plan's ice with its spin (a
         :class:`~sim.view_plan.GlideTrack`, the turn integrated from the spin); None for the
         paper's ice without spin (the straight glide, no turning)."""
         if self.ice == "paper" and self.throw.spin == 0.0:
             return None
-        from sim.ice import get_ice
-        from sim.multistone import simulate_throw
         from sim.view_plan import GlideTrack
 
-        rel = self.release
-        released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, self.release_spin_rad_s)
-        result = simulate_throw(released, (), self.sheet, self.stone, ice=get_ice(self.ice))
+        result = self.glide()
         t = np.linspace(0.0, float(result.rest_time_s), int(samples))
         spin = result.sample_spin(t)[:, 0]
         turn = np.concatenate([[0.0], np.cumsum(0.5 * (spin[1:] + spin[:-1]) * np.diff(t))])

@@ -204,14 +204,8 @@ def _glide(plan: ThrowPlan, stones) -> tuple[float, np.ndarray, list[np.ndarray 
         rel, stone = plan.trajectory.release, plan.stone
         rest = glide_end(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, stone)
         return rel.speed_m_s / stone.deceleration_m_s2, np.array([[rel.x_m, rel.y_m], rest]), []
-    from sim.ice import get_ice
-    from sim.multistone import simulate_throw
-    from sim.throw import Throw
-
-    rel = plan.release
-    released = Throw(rel.x_m, rel.y_m, rel.speed_m_s, rel.heading_rad, plan.release_spin_rad_s)
     layout = np.array([(x, y) for x, y, _ in stones], dtype=float)
-    result = simulate_throw(released, layout, plan.sheet, plan.stone, ice=get_ice(plan.ice))
+    result = plan.glide(layout)
     times = np.linspace(0.0, float(result.rest_time_s), 600)
     paths = result.sample(times)
     moved = np.hypot(*(paths[-1, 1:] - layout).T) > 0.0
